@@ -1,0 +1,48 @@
+"""hevc_otpa — certified-clearance trajectory planning (HEVC-OTPA).
+
+``import hevc_otpa as ho`` is light: the arm stages (Pinocchio, TOPP-RA,
+Clarabel, OMPL) and plotting are imported on first use.
+"""
+
+from __future__ import annotations
+
+from importlib import import_module
+
+from ._core import __version__
+from .errors import InvalidInputError, NoPathError, PlanningError, SearchLimitError
+from .grid import OccupancyGrid, edt
+from .planning import PlanResult, Weights, plan, plan_many
+from . import maps, reference
+
+_LAZY = {
+    # name: (module, attribute)
+    "Robot": ("robot", "Robot"),
+    "IKResult": ("ik", "IKResult"),
+    "IKConfig": ("ik", "IKConfig"),
+}
+
+__all__ = [
+    "__version__",
+    "InvalidInputError",
+    "NoPathError",
+    "OccupancyGrid",
+    "PlanResult",
+    "PlanningError",
+    "SearchLimitError",
+    "Weights",
+    "edt",
+    "maps",
+    "plan",
+    "plan_many",
+    "reference",
+    *_LAZY,
+]
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        module, attr = _LAZY[name]
+        value = getattr(import_module(f".{module}", __name__), attr)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'hevc_otpa' has no attribute {name!r}")

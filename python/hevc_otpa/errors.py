@@ -1,0 +1,32 @@
+"""The exception hierarchy, mapped from the Rust core in one place.
+
+``PlanningError`` and its subclasses mean "the inputs were valid but the
+stage could not produce a safe result"; bad inputs raise ``ValueError``
+subclasses (``InvalidInputError``) whose message names the argument.
+"""
+
+from __future__ import annotations
+
+
+class InvalidInputError(ValueError):
+    """An argument is malformed (shape, dtype, NaN, out of bounds, blocked, Δ < 0)."""
+
+
+class PlanningError(RuntimeError):
+    """A planning stage failed on valid input. ``stage`` names the stage."""
+
+    stage = "planning"
+
+    def __init__(self, message: str, *, partial: object | None = None):
+        super().__init__(message)
+        self.partial = partial
+
+
+class NoPathError(PlanningError):
+    """Start and goal are not connected by any Δ-safe path in the search space."""
+
+    stage = "search"
+
+
+class SearchLimitError(NoPathError):
+    """The search hit ``max_expansions`` or ``timeout`` before finding a path."""

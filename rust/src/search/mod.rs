@@ -1,0 +1,274 @@
+//! Grid searches. Every planner takes a [`Query`] and a reusable
+//! [`Workspace`] and returns a [`Plan`] (a polyline in cell units plus
+//! statistics) or an [`Error`](crate::Error).
+//!
+//! * [`astar`]: 8-connected (26 in 3D) A* over cell centres, MovingAI rules.
+//! * [`theta`]: Theta* and Lazy Theta* over the same graph, any-angle parents.
+
+pub mod astar;
+pub mod graph;
+pub mod theta;
+
+use std::cmp::Ordering;
+use std::time::Instant;
+
+use crate::error::{invalid, Error, Result};
+use crate::grid::Grid;
+
+/// Search limits. `None` means unlimited.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Limits {
+    /// Maximum number of node expansions.
+    pub max_expansions: Option<u64>,
+    /// Wall-clock budget, seconds.
+    pub timeout: Option<f64>,
+}
+
+/// One planning query, in cell units.
+#[derive(Debug, Clone, Copy)]
+pub struct Query<const D: usize> {
+    /// Start point (cell units).
+    pub start: [f64; D],
+    /// Goal point (cell units).
+    pub goal: [f64; D],
+    /// Safety margin Δ in cell units (0 = classic grid rules).
+    pub delta: f64,
+    /// Search limits.
+    pub limits: Limits,
+}
+
+/// Search statistics.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Stats {
+    /// Nodes popped from the open list and expanded.
+    pub expanded: u64,
+    /// Nodes pushed onto the open list.
+    pub generated: u64,
+    /// Line-of-sight tests performed.
+    pub los_checks: u64,
+    /// Wall-clock time of the search, seconds.
+    pub runtime_s: f64,
+}
+
+/// A found path: waypoints in cell units from start to goal, and statistics.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan<const D: usize> {
+    /// Waypoints (cell units), `path[0] == start`, last == goal.
+    pub path: Vec<[f64; D]>,
+    /// Search statistics.
+    pub stats: Stats,
+}
+
+impl<const D: usize> Plan<D> {
+    /// Euclidean length of the polyline, cell units.
+    pub fn length(&self) -> f64 {
+        self.path.windows(2).map(|w| dist(&w[0], &w[1])).sum()
+    }
+}
+
+/// Euclidean distance.
+#[inline]
+pub fn dist<const D: usize>(a: &[f64; D], b: &[f64; D]) -> f64 {
+    let mut s = 0.0;
+    for k in 0..D {
+        s += (a[k] - b[k]) * (a[k] - b[k]);
+    }
+    s.sqrt()
+}
+
+/// Validates a query against the grid: finite coordinates inside the grid,
+/// a finite non-negative Δ. (Whether start/goal are *safe* is checked by the
+/// planner, which knows its own node model.)
+pub fn validate<const D: usize>(g: &Grid<D>, q: &Query<D>) -> Result<()> {
+    if !(q.delta.is_finite() && q.delta >= 0.0) {
+        return Err(invalid(format!(
+            "clearance must be finite and >= 0, got {}",
+            q.delta * g.resolution()
+        )));
+    }
+    for (name, p) in [("start", &q.start), ("goal", &q.goal)] {
+        if p.iter().any(|x| !x.is_finite()) {
+            return Err(invalid(format!(
+                "{name} must be finite, got {:?}",
+                g.to_world(p)
+            )));
+        }
+        if !g.contains(p) {
+            return Err(invalid(format!(
+                "{name} {:?} is outside the grid bounds",
+                g.to_world(p)
+            )));
+        }
+    }
+    if let Some(t) = q.limits.timeout {
+        if !(t.is_finite() && t > 0.0) {
+            return Err(invalid(format!(
+                "timeout must be finite and > 0 seconds, got {t}"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Open-list entry: ordered by smallest `f`, ties broken toward larger `g`
+/// (deeper nodes first, which expands fewer nodes on grids with many ties).
+#[derive(Debug, Clone, Copy)]
+pub struct Entry {
+    /// Priority.
+    pub f: f64,
+    /// Cost so far.
+    pub g: f64,
+    /// Node id.
+    pub node: u32,
+}
+
+impl PartialEq for Entry {
+    fn eq(&self, o: &Self) -> bool {
+        self.cmp(o) == Ordering::Equal
+    }
+}
+impl Eq for Entry {}
+impl PartialOrd for Entry {
+    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Entry {
+    fn cmp(&self, o: &Self) -> Ordering {
+        // BinaryHeap is a max-heap: reverse f, keep g.
+        o.f.total_cmp(&self.f)
+            .then(self.g.total_cmp(&o.g))
+            .then(o.node.cmp(&self.node))
+    }
+}
+
+/// Reusable per-query scratch memory: arrays indexed by node id whose
+/// entries are valid only when their stamp equals the current generation,
+/// so a new query costs O(1) instead of clearing the arrays.
+#[derive(Debug, Default)]
+pub struct Workspace {
+    gen: u32,
+    stamp: Vec<u32>,
+    closed: Vec<u32>,
+    /// Cost-to-come per node.
+    pub g: Vec<f64>,
+    /// Parent node id.
+    pub parent: Vec<u32>,
+    /// Generic per-node cache (e.g. clearance); valid when `cache_stamp == gen`.
+    cache_stamp: Vec<u32>,
+    /// Cached per-node value.
+    pub cache: Vec<f32>,
+    /// The open list.
+    pub heap: std::collections::BinaryHeap<Entry>,
+}
+
+impl Workspace {
+    /// A fresh, empty workspace.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Starts a new query over `n` nodes.
+    pub fn reset(&mut self, n: usize) {
+        if self.stamp.len() < n {
+            self.stamp.resize(n, 0);
+            self.closed.resize(n, 0);
+            self.g.resize(n, 0.0);
+            self.parent.resize(n, 0);
+            self.cache_stamp.resize(n, 0);
+            self.cache.resize(n, 0.0);
+        }
+        self.gen = self.gen.wrapping_add(1);
+        if self.gen == 0 {
+            self.stamp.iter_mut().for_each(|s| *s = 0);
+            self.closed.iter_mut().for_each(|s| *s = 0);
+            self.cache_stamp.iter_mut().for_each(|s| *s = 0);
+            self.gen = 1;
+        }
+        self.heap.clear();
+    }
+
+    /// Whether node `k` has been reached in this query.
+    #[inline]
+    pub fn seen(&self, k: usize) -> bool {
+        self.stamp[k] == self.gen
+    }
+    /// Cost-to-come of `k`, infinity if unseen.
+    #[inline]
+    pub fn g_of(&self, k: usize) -> f64 {
+        if self.seen(k) {
+            self.g[k]
+        } else {
+            f64::INFINITY
+        }
+    }
+    /// Records `g` and `parent` for node `k`.
+    #[inline]
+    pub fn set(&mut self, k: usize, g: f64, parent: u32) {
+        self.stamp[k] = self.gen;
+        self.g[k] = g;
+        self.parent[k] = parent;
+    }
+    /// Whether `k` has been expanded.
+    #[inline]
+    pub fn is_closed(&self, k: usize) -> bool {
+        self.closed[k] == self.gen
+    }
+    /// Marks `k` expanded.
+    #[inline]
+    pub fn close(&mut self, k: usize) {
+        self.closed[k] = self.gen;
+    }
+    /// Cached value of `k` for this query, if any.
+    #[inline]
+    pub fn cached(&self, k: usize) -> Option<f32> {
+        if self.cache_stamp[k] == self.gen {
+            Some(self.cache[k])
+        } else {
+            None
+        }
+    }
+    /// Caches a value for `k`.
+    #[inline]
+    pub fn store(&mut self, k: usize, v: f32) {
+        self.cache_stamp[k] = self.gen;
+        self.cache[k] = v;
+    }
+}
+
+/// Tracks expansion and time limits during a search.
+pub struct Budget {
+    limits: Limits,
+    started: Instant,
+}
+
+impl Budget {
+    /// Starts the clock.
+    pub fn new(limits: Limits) -> Self {
+        Self {
+            limits,
+            started: Instant::now(),
+        }
+    }
+    /// Seconds since start.
+    pub fn elapsed(&self) -> f64 {
+        self.started.elapsed().as_secs_f64()
+    }
+    /// Errors when a limit is exceeded after `expanded` expansions.
+    #[inline]
+    pub fn check(&self, expanded: u64) -> Result<()> {
+        if let Some(m) = self.limits.max_expansions {
+            if expanded >= m {
+                return Err(Error::LimitReached(format!("max_expansions = {m} reached")));
+            }
+        }
+        if expanded % 256 == 0 {
+            if let Some(t) = self.limits.timeout {
+                if self.elapsed() > t {
+                    return Err(Error::LimitReached(format!("timeout of {t} s reached")));
+                }
+            }
+        }
+        Ok(())
+    }
+}
