@@ -19,6 +19,7 @@ pub mod edt;
 pub mod error;
 pub mod grid;
 pub mod los;
+pub mod movingai;
 pub mod search;
 
 #[cfg(feature = "python")]

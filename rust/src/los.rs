@@ -152,6 +152,32 @@ pub fn los_zero<const D: usize>(g: &Grid<D>, p: &[f64; D], q: &[f64; D]) -> bool
         if t >= 1.0 {
             return true;
         }
+        // Fast path: inside cell interiors, crossing one face at a time, the
+        // walk reduces to "the next cell must be free" (classic grid LoS).
+        if cplanes == 0 {
+            let mut crossing = None;
+            let mut count = 0;
+            for a in 0..D {
+                if next_t[a] == t {
+                    crossing = Some(a);
+                    count += 1;
+                }
+            }
+            if count == 1 {
+                let a = crossing.unwrap();
+                if d[a] > 0.0 {
+                    cur[a] += 1;
+                    next_t[a] = (cur[a] as f64 + 1.0 - p[a]) / d[a];
+                } else {
+                    cur[a] -= 1;
+                    next_t[a] = (cur[a] as f64 - p[a]) / d[a];
+                }
+                if g.blocked(cur) {
+                    return false;
+                }
+                continue;
+            }
+        }
         // Crossing event: axes X cross a plane at t.
         let mut xplanes = 0u8;
         let mut ev_low = piece_low(&low, &cur);

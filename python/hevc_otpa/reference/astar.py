@@ -23,6 +23,7 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from itertools import product
 
 import numpy as np
@@ -96,6 +97,8 @@ class SearchSpace:
         bound of D at the centre, exact below Δ + 1), for the Lipschitz
         pre-test of moves.
     moves : list[Move]
+    move_table : list[tuple[int, float, tuple]]
+        ``(offset, cost, box)`` of each move, for the inner loop.
     los_checks : int
         Segment tests performed so far (Δ > 0 moves and any-angle checks).
     """
@@ -109,6 +112,7 @@ class SearchSpace:
     node_ok: list = field(default_factory=list, repr=False)
     node_clearance: list | None = field(default=None, repr=False)
     moves: list = field(default_factory=list, repr=False)
+    move_table: list = field(default_factory=list, repr=False)
     los_checks: int = 0
 
     # -- coordinates ------------------------------------------------------
@@ -134,36 +138,60 @@ class SearchSpace:
             return geo.segment_is_safe(self.cg, p, q, self.delta)
         return geo.zero_los(self.cg, p, q)
 
-    def move_ok(self, node: int, move: Move) -> bool:
-        """Is the move from ``node`` along ``move`` allowed (target must be a node)."""
-        target = node + move.offset
-        if not self.node_ok[target]:
-            return False
+    @cached_property
+    def move_checker(self):
+        """A function ``(node, target, cost, box) -> bool``: is the move allowed.
+
+        The caller has already checked that ``target`` is a node. Δ = 0: every
+        other cell of the move's bounding box (``box``, flat index steps) is
+        free. Δ > 0: the centre-to-centre segment is Δ-safe — accepted at once
+        when the Lipschitz bound from D at the two centres proves it, else
+        tested exactly.
+        """
+        free = self.cg.free_flat
         if self.delta == 0.0:
-            free = self.cg.free_flat
-            return all(free[node + b] for b in move.box)
-        bound = geo.lipschitz_bound(
-            self.node_clearance[node], self.node_clearance[target], move.cost
-        )
-        if bound >= self.delta + 1e-12:
-            return True
-        return self.segment_ok(self.centre(node), self.centre(target))
+
+            def box_rule(node: int, target: int, cost: float, box: tuple) -> bool:
+                for b in box:
+                    if not free[node + b]:
+                        return False
+                return True
+
+            return box_rule
+        clearance, delta = self.node_clearance, self.delta
+
+        def safe_move(node: int, target: int, cost: float, box: tuple) -> bool:
+            if geo.lipschitz_bound(clearance[node], clearance[target], cost) >= delta + 1e-12:
+                return True
+            return self.segment_ok(self.centre(node), self.centre(target))
+
+        return safe_move
 
     def neighbours(self, node: int) -> list[tuple[int, float]]:
         """``(target, cost in cells)`` for every allowed move out of ``node``."""
-        if self.delta == 0.0:  # inlined bounding-box rule: the hot loop of A*
-            free = self.cg.free_flat
-            out = []
-            for move in self.moves:
-                target = node + move.offset
-                if free[target]:
-                    for b in move.box:
-                        if not free[node + b]:
-                            break
-                    else:
-                        out.append((target, move.cost))
-            return out
-        return [(node + m.offset, m.cost) for m in self.moves if self.move_ok(node, m)]
+        node_ok, move_ok = self.node_ok, self.move_checker
+        return [
+            (node + offset, cost)
+            for offset, cost, box in self.move_table
+            if node_ok[node + offset] and move_ok(node, node + offset, cost, box)
+        ]
+
+    def octile_heuristic(self):
+        """A function node → octile distance (cells) to the goal cell's centre
+        (the exact 8/26-connected distance on an empty grid)."""
+        if self.cg.ndim == 3:
+            goal = self.cell_of(self.goal_node)
+            return lambda node: octile(self.cell_of(node), goal)
+        width = self.cg.strides[0]
+        gi, gj = divmod(self.goal_node, width)
+        diag = 2.0 - SQRT2
+
+        def octile_2d(node: int) -> float:
+            i, j = divmod(node, width)
+            dx, dy = abs(i - gi), abs(j - gj)
+            return dx + dy - diag * (dx if dx < dy else dy)
+
+        return octile_2d
 
 
 # ---------------------------------------------------------------------------
@@ -252,6 +280,7 @@ def build_space(grid, start, goal, clearance: float) -> SearchSpace:
     u_goal = check_point(cg, goal, "goal")
     space = SearchSpace(cg, delta, u_start, u_goal)
     space.moves = make_moves(cg)
+    space.move_table = [(m.offset, m.cost, m.box) for m in space.moves]
     if delta == 0.0:
         space.node_ok = cg.free_flat
     else:
@@ -411,18 +440,19 @@ def astar(grid, start, goal, clearance=0.0, max_expansions=None, timeout=None) -
     t0 = time.perf_counter()
     limits = Limits(max_expansions, timeout, t0)
     space = build_space(grid, start, goal, clearance)
-    goal_cell = space.cell_of(space.goal_node)
-    n = len(space.node_ok)
+    heuristic = space.octile_heuristic()
+    move_ok, table, node_ok = space.move_checker, space.move_table, space.node_ok
+    n = len(node_ok)
     g = [math.inf] * n
     parent = [-1] * n
     closed = bytearray(n)
     source, target = space.start_node, space.goal_node
     g[source] = 0.0
-    h0 = octile(space.cell_of(source), goal_cell)
-    heap = [(h0, h0, source)]
+    heap = [(heuristic(source), heuristic(source), source)]
     expanded, generated = 0, 1
+    push, pop = heapq.heappush, heapq.heappop
     while heap:
-        _, h, node = heapq.heappop(heap)
+        _, _, node = pop(heap)
         if closed[node]:
             continue
         if node == target:
@@ -431,16 +461,18 @@ def astar(grid, start, goal, clearance=0.0, max_expansions=None, timeout=None) -
         limits.check(expanded)
         expanded += 1
         g_node = g[node]
-        for nxt, cost in space.neighbours(node):
-            if closed[nxt]:
-                continue
+        for offset, cost, box in table:
+            nxt = node + offset
             cand = g_node + cost
-            if cand < g[nxt]:
-                g[nxt] = cand
-                parent[nxt] = node
-                h_nxt = octile(space.cell_of(nxt), goal_cell)
-                heapq.heappush(heap, (cand + h_nxt, h_nxt, nxt))
-                generated += 1
+            if not node_ok[nxt] or closed[nxt] or cand >= g[nxt]:
+                continue
+            if not move_ok(node, nxt, cost, box):
+                continue
+            g[nxt] = cand
+            parent[nxt] = node
+            h = heuristic(nxt)
+            push(heap, (cand + h, h, nxt))
+            generated += 1
     else:
         raise NoPathError(f"no path from start to goal (expanded {expanded} nodes)")
     chain = [target]

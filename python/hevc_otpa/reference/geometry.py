@@ -115,8 +115,8 @@ def cell_grid(grid) -> CellGrid:
     if origin.shape != (occupied.ndim,) or not np.all(np.isfinite(origin)):
         raise ValueError(f"grid: origin must be {occupied.ndim} finite numbers, got {origin}")
     padded = np.pad(~occupied, 1, constant_values=False)
-    strides = tuple(s // padded.itemsize for s in padded.strides)
-    return CellGrid(occupied, resolution, origin, padded.ravel().tolist(), strides)
+    strides = tuple(int(np.prod(padded.shape[a + 1 :])) for a in range(padded.ndim))
+    return CellGrid(occupied, resolution, origin, padded.ravel(order="C").tolist(), strides)
 
 
 # ---------------------------------------------------------------------------

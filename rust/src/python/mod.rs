@@ -105,6 +105,16 @@ fn method(py: Python<'_>, name: &str) -> PyResult<Method> {
     })
 }
 
+thread_local! {
+    /// One reusable search workspace per thread (the Python thread and each
+    /// rayon worker), so repeated queries do not reallocate node arrays.
+    static WORKSPACE: std::cell::RefCell<Workspace> = std::cell::RefCell::new(Workspace::new());
+}
+
+fn run_tls<const D: usize>(g: &Grid<D>, m: Method, q: &Query<D>) -> Result<Plan<D>, Error> {
+    WORKSPACE.with(|ws| run(g, m, q, &mut ws.borrow_mut()))
+}
+
 fn run<const D: usize>(
     g: &Grid<D>,
     m: Method,
@@ -377,10 +387,7 @@ impl CoreGrid {
         let r = with_grid!(self, g, D, {
             let q = query::<D>(py, g, &start, &goal, clearance, lim)?;
             let g = g.clone();
-            detached(py, move || {
-                let mut ws = Workspace::new();
-                run(&g, m, &q, &mut ws).map(|p| raw(&g, p))
-            })?
+            detached(py, move || run_tls(&g, m, &q).map(|p| raw(&g, p)))?
         });
         plan_tuple(py, r.map_err(|e| to_py_err(py, e))?, self.ndim())
     }

@@ -3,7 +3,8 @@
 //! optimal lengths.
 
 use super::graph::{octile, CellGraph};
-use super::{dist, validate, Budget, Entry, Plan, Query, Stats, Workspace};
+use super::heap::{f_of, key, node_of, NOT_IN_HEAP};
+use super::{validate, Budget, Plan, Query, Stats, Workspace};
 use crate::clearance::point_clearance;
 use crate::error::{invalid, Error, Result};
 use crate::grid::Grid;
@@ -57,7 +58,7 @@ pub(crate) fn assemble<const D: usize>(
     let mut nodes = vec![goal_node];
     let mut k = goal_node;
     while k != start_node {
-        k = ws.parent[k] as usize;
+        k = ws.parent(k);
         nodes.push(k);
     }
     nodes.reverse();
@@ -75,6 +76,17 @@ pub(crate) fn assemble<const D: usize>(
     path
 }
 
+/// The error for an exhausted search.
+pub(crate) fn no_path<const D: usize>(g: &Grid<D>, q: &Query<D>, stats: &Stats) -> Error {
+    Error::NoPath(format!(
+        "goal {:?} is not reachable from start {:?} with clearance {} m ({} nodes expanded)",
+        g.to_world(&q.goal),
+        g.to_world(&q.start),
+        q.delta * g.resolution(),
+        stats.expanded
+    ))
+}
+
 /// A* from the start cell's centre to the goal cell's centre.
 pub fn astar<const D: usize>(g: &Grid<D>, q: &Query<D>, ws: &mut Workspace) -> Result<Plan<D>> {
     validate(g, q)?;
@@ -84,18 +96,29 @@ pub fn astar<const D: usize>(g: &Grid<D>, q: &Query<D>, ws: &mut Workspace) -> R
     let s = endpoint_node(&graph, ws, "start", &q.start)?;
     let t = endpoint_node(&graph, ws, "goal", &q.goal)?;
     let goal_c = Grid::<D>::centre(g.cell_of_index(t));
-    let h = |k: usize| octile(&Grid::<D>::centre(g.cell_of_index(k)), &goal_c);
     let mut stats = Stats::default();
-    ws.set(s, 0.0, s as u32);
-    ws.heap.push(Entry {
-        f: h(s),
-        g: 0.0,
-        node: s as u32,
-    });
+    ws.set(s, 0.0, s);
+    let h0 = octile(&Grid::<D>::centre(g.cell_of_index(s)), &goal_c);
     stats.generated = 1;
-    while let Some(Entry { g: gk, node, .. }) = ws.heap.pop() {
-        let k = node as usize;
-        if ws.is_closed(k) || gk > ws.g[k] {
+    ws.iheap
+        .push_or_decrease(key(h0, h0, s as u32), &mut ws.pos);
+    // Fast lane: a successor whose f equals the f being expanded (within
+    // EPS) is a minimum of the open list already (f is monotone under a
+    // consistent heuristic), so it is expanded next without touching the
+    // heap. Choosing among minimal-f nodes is free in A*; the path found is
+    // optimal to within EPS. The heap is indexed (decrease-key), so no node
+    // is ever in it twice.
+    const EPS: f64 = 1e-12;
+    let mut lane: Vec<(u32, f64)> = Vec::new();
+    loop {
+        let (k, fk) = match lane.pop() {
+            Some((k, f)) => (k as usize, f),
+            None => match ws.iheap.pop(&mut ws.pos) {
+                Some(top) => (node_of(top) as usize, f_of(top)),
+                None => break,
+            },
+        };
+        if ws.is_closed(k) {
             continue;
         }
         if k == t {
@@ -108,32 +131,23 @@ pub fn astar<const D: usize>(g: &Grid<D>, q: &Query<D>, ws: &mut Workspace) -> R
         budget.check(stats.expanded)?;
         ws.close(k);
         stats.expanded += 1;
-        graph.for_each_move(ws, k, |ws, n, cost| {
-            if ws.is_closed(n) {
-                return;
-            }
+        let gk = ws.g(k);
+        let c = g.cell_of_index(k);
+        let flimit = fk + EPS * (1.0 + fk);
+        graph.for_each_move(ws, k, c, |ws, n, cn, cost| {
             let gn = gk + cost;
-            if gn < ws.g_of(n) {
-                ws.set(n, gn, k as u32);
-                ws.heap.push(Entry {
-                    f: gn + h(n),
-                    g: gn,
-                    node: n as u32,
-                });
+            if gn < ws.g_of(n) && !ws.is_closed(n) {
+                ws.set(n, gn, k);
+                let h = octile(&Grid::<D>::centre(cn), &goal_c);
+                let f = gn + h;
+                if f <= flimit && ws.pos[n] == NOT_IN_HEAP {
+                    lane.push((n as u32, f));
+                } else {
+                    ws.iheap.push_or_decrease(key(f, h, n as u32), &mut ws.pos);
+                }
                 stats.generated += 1;
             }
         });
     }
-    Err(Error::NoPath(format!(
-        "goal {:?} is not reachable from start {:?} with clearance {} m ({} nodes expanded)",
-        g.to_world(&q.goal),
-        g.to_world(&q.start),
-        q.delta * g.resolution(),
-        stats.expanded
-    )))
-}
-
-/// Length of a polyline, cell units.
-pub fn polyline_length<const D: usize>(path: &[[f64; D]]) -> f64 {
-    path.windows(2).map(|w| dist(&w[0], &w[1])).sum()
+    Err(no_path(g, q, &stats))
 }

@@ -53,16 +53,19 @@ pub fn moves<const D: usize>(g: &Grid<D>) -> Vec<Move<D>> {
 /// distance on an empty grid — an admissible, consistent A* heuristic.
 #[inline]
 pub fn octile<const D: usize>(a: &[f64; D], b: &[f64; D]) -> f64 {
-    let mut d = [0.0f64; 3];
-    for k in 0..D {
-        d[k] = (a[k] - b[k]).abs();
-    }
-    d.sort_unstable_by(|x, y| y.total_cmp(x));
+    const S2: f64 = std::f64::consts::SQRT_2;
+    let x = (a[0] - b[0]).abs();
+    let y = (a[1] - b[1]).abs();
     if D == 2 {
-        std::f64::consts::SQRT_2 * d[1] + (d[0] - d[1])
-    } else {
-        3f64.sqrt() * d[2] + std::f64::consts::SQRT_2 * (d[1] - d[2]) + (d[0] - d[1])
+        let (lo, hi) = if x < y { (x, y) } else { (y, x) };
+        return (S2 - 1.0) * lo + hi;
     }
+    let z = (a[D - 1] - b[D - 1]).abs();
+    let hi = x.max(y).max(z);
+    let lo = x.min(y).min(z);
+    let mid = x + y + z - hi - lo;
+    const S3: f64 = 1.732_050_807_568_877_2;
+    S3 * lo + S2 * (mid - lo) + (hi - mid)
 }
 
 fn zero_move_mask<const D: usize>(g: &Grid<D>, mv: &[Move<D>], c: [usize; D]) -> u32 {
@@ -164,14 +167,15 @@ impl<'a, const D: usize> CellGraph<'a, D> {
         }
     }
 
-    /// Calls `f(neighbour id, move cost)` for every valid move out of node `k`
-    /// (which must itself be a node).
+    /// Calls `f(ws, neighbour id, neighbour cell, move cost)` for every valid
+    /// move out of node `k` (cell `c`, which must itself be a node).
     #[inline]
     pub fn for_each_move(
         &self,
         ws: &mut Workspace,
         k: usize,
-        mut f: impl FnMut(&mut Workspace, usize, f64),
+        c: [usize; D],
+        mut f: impl FnMut(&mut Workspace, usize, [usize; D], f64),
     ) {
         if let Some(z) = self.zero {
             let mut mask = z[k];
@@ -179,11 +183,14 @@ impl<'a, const D: usize> CellGraph<'a, D> {
                 let j = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
                 let m = &self.moves[j];
-                f(ws, (k as isize + m.lin) as usize, m.cost);
+                let mut n = c;
+                for a in 0..D {
+                    n[a] = (n[a] as i64 + m.off[a]) as usize;
+                }
+                f(ws, (k as isize + m.lin) as usize, n, m.cost);
             }
             return;
         }
-        let c = self.grid.cell_of_index(k);
         let ck = self.node_clearance(ws, k);
         let shape = self.grid.shape();
         for m in &self.moves {
@@ -212,7 +219,7 @@ impl<'a, const D: usize> CellGraph<'a, D> {
                     >= self.delta
             };
             if ok {
-                f(ws, kn, m.cost);
+                f(ws, kn, n, m.cost);
             }
         }
     }

@@ -7,9 +7,9 @@
 
 pub mod astar;
 pub mod graph;
+pub mod heap;
 pub mod theta;
 
-use std::cmp::Ordering;
 use std::time::Instant;
 
 use crate::error::{invalid, Error, Result};
@@ -110,56 +110,31 @@ pub fn validate<const D: usize>(g: &Grid<D>, q: &Query<D>) -> Result<()> {
     Ok(())
 }
 
-/// Open-list entry: ordered by smallest `f`, ties broken toward larger `g`
-/// (deeper nodes first, which expands fewer nodes on grids with many ties).
-#[derive(Debug, Clone, Copy)]
-pub struct Entry {
-    /// Priority.
-    pub f: f64,
-    /// Cost so far.
-    pub g: f64,
-    /// Node id.
-    pub node: u32,
+/// Per-node search record, kept together so one relaxation touches one
+/// cache line.
+#[derive(Debug, Clone, Copy, Default)]
+struct NodeRec {
+    g: f64,
+    parent: u32,
+    /// `gen << 1` when reached in the current query, `| 1` once expanded.
+    tag: u32,
 }
 
-impl PartialEq for Entry {
-    fn eq(&self, o: &Self) -> bool {
-        self.cmp(o) == Ordering::Equal
-    }
-}
-impl Eq for Entry {}
-impl PartialOrd for Entry {
-    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
-        Some(self.cmp(o))
-    }
-}
-impl Ord for Entry {
-    fn cmp(&self, o: &Self) -> Ordering {
-        // BinaryHeap is a max-heap: reverse f, keep g.
-        o.f.total_cmp(&self.f)
-            .then(self.g.total_cmp(&o.g))
-            .then(o.node.cmp(&self.node))
-    }
-}
-
-/// Reusable per-query scratch memory: arrays indexed by node id whose
-/// entries are valid only when their stamp equals the current generation,
-/// so a new query costs O(1) instead of clearing the arrays.
+/// Reusable per-query scratch memory: records indexed by node id that are
+/// valid only when their tag carries the current generation, so a new query
+/// costs O(1) instead of clearing the arrays.
 #[derive(Debug, Default)]
 pub struct Workspace {
     gen: u32,
-    stamp: Vec<u32>,
-    closed: Vec<u32>,
-    /// Cost-to-come per node.
-    pub g: Vec<f64>,
-    /// Parent node id.
-    pub parent: Vec<u32>,
-    /// Generic per-node cache (e.g. clearance); valid when `cache_stamp == gen`.
-    cache_stamp: Vec<u32>,
-    /// Cached per-node value.
-    pub cache: Vec<f32>,
+    nodes: Vec<NodeRec>,
+    cache_tag: Vec<u32>,
+    cache: Vec<f32>,
     /// The open list.
-    pub heap: std::collections::BinaryHeap<Entry>,
+    pub heap: heap::OpenList,
+    /// The indexed open list (decrease-key) and its node positions.
+    pub iheap: heap::IndexedHeap,
+    /// Heap position per node, valid for nodes reached in this query.
+    pub pos: Vec<u32>,
 }
 
 impl Workspace {
@@ -170,59 +145,72 @@ impl Workspace {
 
     /// Starts a new query over `n` nodes.
     pub fn reset(&mut self, n: usize) {
-        if self.stamp.len() < n {
-            self.stamp.resize(n, 0);
-            self.closed.resize(n, 0);
-            self.g.resize(n, 0.0);
-            self.parent.resize(n, 0);
-            self.cache_stamp.resize(n, 0);
+        if self.nodes.len() < n {
+            self.nodes.resize(n, NodeRec::default());
+            self.cache_tag.resize(n, 0);
             self.cache.resize(n, 0.0);
+            self.pos.resize(n, heap::NOT_IN_HEAP);
         }
-        self.gen = self.gen.wrapping_add(1);
-        if self.gen == 0 {
-            self.stamp.iter_mut().for_each(|s| *s = 0);
-            self.closed.iter_mut().for_each(|s| *s = 0);
-            self.cache_stamp.iter_mut().for_each(|s| *s = 0);
+        self.gen += 1;
+        if self.gen >= u32::MAX >> 1 {
+            self.nodes.iter_mut().for_each(|r| r.tag = 0);
+            self.cache_tag.iter_mut().for_each(|t| *t = 0);
             self.gen = 1;
         }
         self.heap.clear();
+        self.iheap.clear();
     }
 
     /// Whether node `k` has been reached in this query.
     #[inline]
     pub fn seen(&self, k: usize) -> bool {
-        self.stamp[k] == self.gen
+        self.nodes[k].tag >> 1 == self.gen
     }
     /// Cost-to-come of `k`, infinity if unseen.
     #[inline]
     pub fn g_of(&self, k: usize) -> f64 {
-        if self.seen(k) {
-            self.g[k]
+        let r = &self.nodes[k];
+        if r.tag >> 1 == self.gen {
+            r.g
         } else {
             f64::INFINITY
         }
     }
-    /// Records `g` and `parent` for node `k`.
+    /// Cost-to-come of a reached node.
     #[inline]
-    pub fn set(&mut self, k: usize, g: f64, parent: u32) {
-        self.stamp[k] = self.gen;
-        self.g[k] = g;
-        self.parent[k] = parent;
+    pub fn g(&self, k: usize) -> f64 {
+        self.nodes[k].g
+    }
+    /// Parent of a reached node.
+    #[inline]
+    pub fn parent(&self, k: usize) -> usize {
+        self.nodes[k].parent as usize
+    }
+    /// Records `g` and `parent` for node `k` (keeps its expanded flag).
+    #[inline]
+    pub fn set(&mut self, k: usize, g: f64, parent: usize) {
+        let r = &mut self.nodes[k];
+        if r.tag >> 1 != self.gen {
+            r.tag = self.gen << 1;
+            self.pos[k] = heap::NOT_IN_HEAP;
+        }
+        r.g = g;
+        r.parent = parent as u32;
     }
     /// Whether `k` has been expanded.
     #[inline]
     pub fn is_closed(&self, k: usize) -> bool {
-        self.closed[k] == self.gen
+        self.nodes[k].tag == (self.gen << 1 | 1)
     }
     /// Marks `k` expanded.
     #[inline]
     pub fn close(&mut self, k: usize) {
-        self.closed[k] = self.gen;
+        self.nodes[k].tag = self.gen << 1 | 1;
     }
     /// Cached value of `k` for this query, if any.
     #[inline]
     pub fn cached(&self, k: usize) -> Option<f32> {
-        if self.cache_stamp[k] == self.gen {
+        if self.cache_tag[k] == self.gen {
             Some(self.cache[k])
         } else {
             None
@@ -231,7 +219,7 @@ impl Workspace {
     /// Caches a value for `k`.
     #[inline]
     pub fn store(&mut self, k: usize, v: f32) {
-        self.cache_stamp[k] = self.gen;
+        self.cache_tag[k] = self.gen;
         self.cache[k] = v;
     }
 }

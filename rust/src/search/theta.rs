@@ -8,10 +8,11 @@
 //! joined to their cell centres and, when the line of sight allows, the
 //! centres are skipped.
 
-use super::astar::{assemble, endpoint_node};
+use super::astar::{assemble, endpoint_node, no_path};
 use super::graph::CellGraph;
-use super::{dist, validate, Budget, Entry, Plan, Query, Stats, Workspace};
-use crate::error::{Error, Result};
+use super::heap::{key, node_of};
+use super::{dist, validate, Budget, Plan, Query, Stats, Workspace};
+use crate::error::Result;
 use crate::grid::Grid;
 use crate::los::line_of_sight;
 
@@ -41,34 +42,29 @@ pub fn theta_star<const D: usize>(
     let goal_c = pos(t);
     let mut stats = Stats::default();
     let delta = q.delta;
-    ws.set(s, 0.0, s as u32);
-    ws.heap.push(Entry {
-        f: dist(&pos(s), &goal_c),
-        g: 0.0,
-        node: s as u32,
-    });
+    ws.set(s, 0.0, s);
+    let h0 = dist(&pos(s), &goal_c);
+    ws.heap.push(key(h0, h0, s as u32));
     stats.generated = 1;
-    while let Some(Entry { g: gk, node, .. }) = ws.heap.pop() {
-        let k = node as usize;
-        if ws.is_closed(k) || gk > ws.g[k] {
+    while let Some(top) = ws.heap.pop() {
+        let k = node_of(top) as usize;
+        if ws.is_closed(k) {
             continue;
         }
-        let mut gk = gk;
+        let c = g.cell_of_index(k);
         if variant == Variant::Lazy && k != s {
-            let p = ws.parent[k] as usize;
+            let p = ws.parent(k);
             stats.los_checks += 1;
-            if !line_of_sight(g, &pos(p), &pos(k), delta) {
+            if !line_of_sight(g, &pos(p), &Grid::<D>::centre(c), delta) {
                 // Fall back to the best expanded neighbour (one always exists:
                 // the node that generated k through a valid move).
                 let mut best = (f64::INFINITY, k);
-                graph.for_each_move(ws, k, |ws, n, cost| {
-                    if ws.is_closed(n) && ws.g[n] + cost < best.0 {
-                        best = (ws.g[n] + cost, n);
+                graph.for_each_move(ws, k, c, |ws, n, _, cost| {
+                    if ws.is_closed(n) && ws.g(n) + cost < best.0 {
+                        best = (ws.g(n) + cost, n);
                     }
                 });
-                gk = best.0;
-                let gen_parent = best.1 as u32;
-                ws.set(k, gk, gen_parent);
+                ws.set(k, best.0, best.1);
             }
         }
         if k == t {
@@ -79,45 +75,38 @@ pub fn theta_star<const D: usize>(
         budget.check(stats.expanded)?;
         ws.close(k);
         stats.expanded += 1;
-        let pk = ws.parent[k] as usize;
-        let (gp, pp) = (ws.g[pk], pos(pk));
-        graph.for_each_move(ws, k, |ws, n, cost| {
+        let gk = ws.g(k);
+        let pk = ws.parent(k);
+        let (gp, pp) = (ws.g(pk), pos(pk));
+        graph.for_each_move(ws, k, c, |ws, n, cn, cost| {
             if ws.is_closed(n) {
                 return;
             }
-            let pn = pos(n);
+            let pn = Grid::<D>::centre(cn);
             let (cand, par) = match variant {
                 Variant::Lazy => (gp + dist(&pp, &pn), pk),
                 Variant::Eager => {
                     // Path 2 through parent(k) when it sees n, else path 1.
-                    if pk != k && {
+                    let via_parent = gp + dist(&pp, &pn);
+                    if pk != k && via_parent < ws.g_of(n) && {
                         stats.los_checks += 1;
                         line_of_sight(g, &pp, &pn, delta)
                     } {
-                        (gp + dist(&pp, &pn), pk)
+                        (via_parent, pk)
                     } else {
                         (gk + cost, k)
                     }
                 }
             };
             if cand < ws.g_of(n) {
-                ws.set(n, cand, par as u32);
-                ws.heap.push(Entry {
-                    f: cand + dist(&pn, &goal_c),
-                    g: cand,
-                    node: n as u32,
-                });
+                ws.set(n, cand, par);
+                let h = dist(&pn, &goal_c);
+                ws.heap.push(key(cand + h, h, n as u32));
                 stats.generated += 1;
             }
         });
     }
-    Err(Error::NoPath(format!(
-        "goal {:?} is not reachable from start {:?} with clearance {} m ({} nodes expanded)",
-        g.to_world(&q.goal),
-        g.to_world(&q.start),
-        q.delta * g.resolution(),
-        stats.expanded
-    )))
+    Err(no_path(g, q, &stats))
 }
 
 /// Drops the start/goal cell centres when the start/goal see the next/previous waypoint.
