@@ -3,36 +3,22 @@
 from __future__ import annotations
 
 import math
-import sys
-import types
 from dataclasses import dataclass
 from pathlib import Path
 
 import brute
+import hevc_otpa as ho
 import numpy as np
 import pytest
+from hevc_otpa import reference
+from hevc_otpa.errors import InvalidInputError, NoPathError, SearchLimitError
+from hevc_otpa.reference import geometry as geo
+from hevc_otpa.result import PlanResult
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
 REPO = Path(__file__).resolve().parents[1]
 STREET = REPO / "data" / "movingai-street"
-
-try:
-    import hevc_otpa as ho
-
-    PACKAGE = True
-except ImportError:  # the extension is not built (yet): load the pure-Python parts alone
-    PACKAGE = False
-    for name in [m for m in sys.modules if m == "hevc_otpa" or m.startswith("hevc_otpa.")]:
-        del sys.modules[name]
-    _stub = types.ModuleType("hevc_otpa")
-    _stub.__path__ = [str(REPO / "python" / "hevc_otpa")]
-    sys.modules["hevc_otpa"] = _stub
-
-from hevc_otpa import reference  # noqa: E402
-from hevc_otpa.errors import InvalidInputError, NoPathError, SearchLimitError  # noqa: E402
-from hevc_otpa.reference import geometry as geo  # noqa: E402
-from hevc_otpa.result import PlanResult  # noqa: E402
 
 PLANNERS = {
     "astar": reference.astar,
@@ -43,7 +29,7 @@ PLANNERS = {
 
 @dataclass
 class StandInGrid:
-    """The attributes of ``hevc_otpa.OccupancyGrid`` the reference uses."""
+    """Any object with these attributes will do for the reference planners."""
 
     occupied: np.ndarray
     resolution: float = 1.0
@@ -61,19 +47,15 @@ class StandInGrid:
 def make_grid(occupied, resolution=1.0, origin=None):
     occupied = np.asarray(occupied, dtype=bool)
     origin = tuple(float(x) for x in (origin if origin is not None else [0.0] * occupied.ndim))
-    if PACKAGE and hasattr(ho, "OccupancyGrid"):
-        return ho.OccupancyGrid(occupied, resolution=resolution, origin=origin)
-    return StandInGrid(occupied, resolution, origin)
+    return ho.OccupancyGrid(occupied, resolution=resolution, origin=origin)
 
 
-def load_movingai(path):
-    if PACKAGE and hasattr(ho, "OccupancyGrid"):
-        return ho.OccupancyGrid.from_movingai(str(path), resolution=1.0)
+def parse_movingai(path):
+    """Occupancy ``[x, y]`` of a MovingAI map, parsed here independently."""
     lines = Path(path).read_text().splitlines()
     height = int(lines[1].split()[1])
     rows = lines[4 : 4 + height]
-    occupied = np.array([[ch not in ".GS" for ch in row] for row in rows]).T  # [x, y]
-    return make_grid(occupied)
+    return np.array([[ch not in ".GS" for ch in row] for row in rows]).T
 
 
 def load_scen(path):
@@ -101,7 +83,7 @@ _GRIDS: dict = {}
 
 def street_grid(name):
     if name not in _GRIDS:
-        _GRIDS[name] = load_movingai(STREET / "256" / f"{name}.map")
+        _GRIDS[name] = ho.OccupancyGrid.from_movingai(str(STREET / "256" / f"{name}.map"))
     return _GRIDS[name]
 
 
@@ -354,8 +336,8 @@ def test_segment_clearance_long_segment_chunks():
 
 def test_zero_los_matches_brute_2d():
     rng = np.random.default_rng(5)
-    for _ in range(150):
-        shape = tuple(rng.integers(3, 9, size=2))
+    for trial in range(160):
+        shape = tuple(rng.integers(3, 9, size=2)) if trial % 16 else (40, 31)
         occ = rng.random(shape) < rng.choice([0.1, 0.3, 0.5])
         cg = geo.cell_grid(make_grid(occ))
         for p, q in random_segments(rng, shape, 10):
@@ -388,6 +370,23 @@ def test_zero_los_3d_pinched_edge_and_vertex():
     occ[0, 0, 0] = occ[1, 1, 1] = True  # a free path around the vertex exists
     cg = geo.cell_grid(make_grid(occ))
     assert geo.zero_los(cg, (1.5, 0.5, 0.5), (0.5, 1.5, 1.5))  # through the vertex (1, 1, 1)
+
+
+def test_from_movingai_matches_independent_parse():
+    path = STREET / "256" / "Berlin_0_256.map"
+    grid = street_grid("Berlin_0_256")
+    np.testing.assert_array_equal(np.asarray(grid.occupied), parse_movingai(path))
+    assert grid.resolution == 1.0 and tuple(grid.origin) == (0.0, 0.0)
+
+
+@pytest.mark.parametrize("method", list(PLANNERS))
+def test_accepts_any_grid_like_object(method):
+    occ = np.zeros((10, 8), dtype=bool)
+    occ[4, 2:7] = True
+    real = PLANNERS[method](make_grid(occ, 0.5, (1.0, -1.0)), (1.25, 1.25), (5.75, 1.25))
+    duck = PLANNERS[method](StandInGrid(occ, 0.5, (1.0, -1.0)), (1.25, 1.25), (5.75, 1.25))
+    np.testing.assert_array_equal(real.path, duck.path)
+    assert real.length == duck.length and real.min_clearance == duck.min_clearance
 
 
 # ---------------------------------------------------------------------------

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._core import CoreGrid
+from ._core import MAX_CELLS, CoreGrid
 from ._core import edt as _edt
 from .errors import InvalidInputError
 
@@ -30,6 +30,11 @@ def _as_occupancy(occupied, name: str = "occupied") -> np.ndarray:
         raise InvalidInputError(f"{name} must be 2D or 3D, got {arr.ndim}D with shape {arr.shape}")
     if 0 in arr.shape:
         raise InvalidInputError(f"{name} is empty: shape {arr.shape}")
+    if arr.size > MAX_CELLS:
+        raise InvalidInputError(
+            f"grid of {arr.size} cells exceeds the limit of {MAX_CELLS} cells; "
+            "use a coarser resolution"
+        )
     return np.ascontiguousarray(arr)  # no copy when already C-contiguous
 
 

@@ -201,6 +201,23 @@ impl<const D: usize> Grid<D> {
         u
     }
 
+    /// World metres → cell units, with coordinates within `1e-9` cells of the
+    /// half-cell lattice snapped onto it. World points such as `origin + 3 s`
+    /// rarely convert to exact multiples (e.g. `(0.05 - -1.5) / 0.05`), and
+    /// the Δ = 0 rules depend on whether a point lies exactly on a grid plane
+    /// or a segment exactly through a lattice vertex.
+    #[inline]
+    pub fn to_cell_units_snapped(&self, x: &[f64; D]) -> [f64; D] {
+        let mut u = self.to_cell_units(x);
+        for v in u.iter_mut() {
+            let r = (*v * 2.0).round() / 2.0;
+            if (*v - r).abs() < 1e-9 {
+                *v = r;
+            }
+        }
+        u
+    }
+
     /// Cell units → world metres.
     #[inline]
     pub fn to_world(&self, u: &[f64; D]) -> [f64; D] {

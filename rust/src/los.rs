@@ -103,7 +103,8 @@ pub fn point_valid_zero<const D: usize>(g: &Grid<D>, u: &[f64; D]) -> bool {
 
 /// The Δ = 0 segment test (module docs).
 pub fn los_zero<const D: usize>(g: &Grid<D>, p: &[f64; D], q: &[f64; D]) -> bool {
-    if !g.contains(p) || !g.contains(q) {
+    // The end points belong to the segment: neither may be inside O or a pinch.
+    if !point_valid_zero(g, p) || !point_valid_zero(g, q) {
         return false;
     }
     let mut d = [0.0; D];
@@ -121,6 +122,7 @@ pub fn los_zero<const D: usize>(g: &Grid<D>, p: &[f64; D], q: &[f64; D]) -> bool
             } else {
                 low[a] = f as i64;
             }
+            cur[a] = low[a]; // the fixed cell index on this axis (fast path)
         } else if d[a] > 0.0 {
             cur[a] = p[a].floor() as i64;
             next_t[a] = (cur[a] as f64 + 1.0 - p[a]) / d[a];
@@ -130,7 +132,7 @@ pub fn los_zero<const D: usize>(g: &Grid<D>, p: &[f64; D], q: &[f64; D]) -> bool
         }
     }
     if d.iter().all(|&x| x == 0.0) {
-        return point_valid_zero(g, p);
+        return true;
     }
     // Cells of the current piece: the cube over the constant planes.
     let piece_low = |low: &[i64; D], cur: &[i64; D]| -> [i64; D] {
@@ -294,6 +296,14 @@ mod tests {
         assert!(!los_zero(&g, &[0.5, 2.5], &[2.5, 0.5]));
         // but the segment (0.5,0.5) -> (2.5,2.5) crosses (1,1)
         assert!(!los_zero(&g, &[0.5, 0.5], &[2.5, 2.5]));
+    }
+
+    #[test]
+    fn axis_parallel_segment_uses_its_own_row() {
+        // regression: the constant axis must index the segment's row, not row 0
+        let g = grid(&[".@.", "...", "..."]);
+        assert!(los_zero(&g, &[0.5, 1.5], &[2.5, 1.5]));
+        assert!(!los_zero(&g, &[0.5, 0.5], &[2.5, 0.5]));
     }
 
     #[test]

@@ -449,32 +449,36 @@ def zero_los_2d(cg: CellGrid, px: float, py: float, qx: float, qy: float) -> boo
     i = math.floor(px + EPS) if sx > 0 else math.ceil(px - EPS) - 1  # first cell, in the
     j = math.floor(py + EPS) if sy > 0 else math.ceil(py - EPS) - 1  # direction of motion
     ax, ay = abs(vx), abs(vy)
-    a = (i + 1 - px) if sx > 0 else (px - i)  # x-distance to the next vertical line
+    a = (i + 1 - px) if sx > 0 else (px - i)  # x-distance to the first vertical line
     b = (j + 1 - py) if sy > 0 else (py - j)
-    tie = EPS * math.hypot(vx, vy)  # |a*ay - b*ax| / |v| = distance of the vertex to the line
+    kx = max(0, math.ceil(ax - EPS - a))  # vertical lines crossed before the end
+    ky = max(0, math.ceil(ay - EPS - b))
+    # diff = a*ay - b*ax; |diff| / |v| is the distance from the next vertex to the line
+    diff, tie = a * ay - b * ax, EPS * math.hypot(vx, vy)
     step_x, step_y = sx * s0, sy
     idx = (i + 1) * s0 + (j + 1)
     if not f[idx]:
         return False
-    while True:
-        x_done, y_done = a >= ax - EPS, b >= ay - EPS
-        if x_done and y_done:
-            return True
-        diff = a * ay - b * ax  # < 0: the vertical line comes first
-        if y_done or (not x_done and diff < -tie):
+    while kx and ky:
+        if diff < -tie:  # the vertical line comes first
             idx += step_x
-            a += 1.0
-        elif x_done or diff > tie:
+            diff += ay
+            kx -= 1
+        elif diff > tie:
             idx += step_y
-            b += 1.0
+            diff -= ax
+            ky -= 1
         else:  # through a vertex, to the diagonal cell
             if not (f[idx + step_x] or f[idx + step_y]):
                 return False
             idx += step_x + step_y
-            a += 1.0
-            b += 1.0
+            diff += ay - ax
+            kx -= 1
+            ky -= 1
         if not f[idx]:
             return False
+    step, count = (step_x, kx) if kx else (step_y, ky)  # a straight run of cells remains
+    return all(f[idx + step : idx + step * (count + 1) : step]) if count else True
 
 
 def _breakpoints(p: np.ndarray, v: np.ndarray) -> list[float]:

@@ -162,10 +162,16 @@ fn query<const D: usize>(
 ) -> PyResult<Query<D>> {
     let s = arr::<D>(py, "start", start)?;
     let t = arr::<D>(py, "goal", goal)?;
+    let delta = clearance / g.resolution();
+    let (s, t) = if delta == 0.0 {
+        (g.to_cell_units_snapped(&s), g.to_cell_units_snapped(&t))
+    } else {
+        (g.to_cell_units(&s), g.to_cell_units(&t))
+    };
     Ok(Query {
-        start: g.to_cell_units(&s),
-        goal: g.to_cell_units(&t),
-        delta: clearance / g.resolution(),
+        start: s,
+        goal: t,
+        delta,
         limits,
     })
 }
@@ -355,8 +361,13 @@ impl CoreGrid {
         }
         with_grid!(self, g, D, {
             let (a, b) = (arr::<D>(py, "p", &p)?, arr::<D>(py, "q", &q)?);
-            let (a, b) = (g.to_cell_units(&a), g.to_cell_units(&b));
-            Ok(line_of_sight(g, &a, &b, clearance / g.resolution()))
+            let delta = clearance / g.resolution();
+            let (a, b) = if delta == 0.0 {
+                (g.to_cell_units_snapped(&a), g.to_cell_units_snapped(&b))
+            } else {
+                (g.to_cell_units(&a), g.to_cell_units(&b))
+            };
+            Ok(line_of_sight(g, &a, &b, delta))
         })
     }
 
@@ -364,7 +375,7 @@ impl CoreGrid {
     fn point_valid_zero(&self, py: Python<'_>, p: Vec<f64>) -> PyResult<bool> {
         finite(py, "p", &p)?;
         with_grid!(self, g, D, {
-            let a = g.to_cell_units(&arr::<D>(py, "p", &p)?);
+            let a = g.to_cell_units_snapped(&arr::<D>(py, "p", &p)?);
             Ok(point_valid_zero(g, &a))
         })
     }
@@ -472,6 +483,7 @@ fn num_threads() -> usize {
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("MAX_CELLS", crate::grid::MAX_CELLS)?;
     m.add_class::<CoreGrid>()?;
     m.add_function(wrap_pyfunction!(edt, m)?)?;
     m.add_function(wrap_pyfunction!(num_threads, m)?)?;

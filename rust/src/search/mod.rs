@@ -8,7 +8,9 @@
 pub mod astar;
 pub mod graph;
 pub mod heap;
+pub mod hevc;
 pub mod theta;
+pub mod visgraph;
 
 use std::time::Instant;
 

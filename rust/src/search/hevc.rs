@@ -1,0 +1,1 @@
+//! HEVC: the paper's hybrid-expansion planner (being written).
