@@ -72,16 +72,14 @@ def median_time(fn, runs: int) -> tuple[float, object]:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="fewer repetitions")
-    parser.add_argument(
-        "--module", default="hevc_otpa", help="module providing edt(occ, sampling)"
-    )
+    parser.add_argument("--module", default="hevc_otpa", help="module providing edt(occ, sampling)")
     args = parser.parse_args()
 
     try:
-        ours_mod = importlib.import_module(args.module)
-        ours_fn = ours_mod.edt
-    except (ImportError, AttributeError) as exc:
-        print(f"note: {args.module}.edt unavailable ({exc}); skipping 'ours'", file=sys.stderr)
+        ours_fn = importlib.import_module(args.module).edt
+        ours_fn(np.eye(3, dtype=bool), (1.0, 1.0))  # a stale build may still be a stub
+    except Exception as exc:  # noqa: BLE001 - any failure means "not available"
+        print(f"note: {args.module}.edt unavailable ({exc!r}); skipping 'ours'", file=sys.stderr)
         ours_fn = None
 
     cases = [
@@ -93,17 +91,25 @@ def main() -> int:
     for name, occ, sampling, runs in cases:
         free = ~occ
         t_scipy, ref = median_time(
-            lambda: ndimage.distance_transform_edt(free, sampling=sampling), runs
+            lambda free=free, sampling=sampling: ndimage.distance_transform_edt(
+                free, sampling=sampling
+            ),
+            runs,
         )
         row = {"name": name, "scipy": t_scipy}
         if seung_edt is not None:
             t_edt, out = median_time(
-                lambda: seung_edt.edt(free, anisotropy=sampling, parallel=2), runs
+                lambda free=free, sampling=sampling: seung_edt.edt(
+                    free, anisotropy=sampling, parallel=2
+                ),
+                runs,
             )
             row["edt"] = t_edt
             row["edt_err"] = float(np.max(np.abs(out.astype(np.float64) - ref)))
         if ours_fn is not None:
-            t_ours, out = median_time(lambda: ours_fn(occ, sampling), runs)
+            t_ours, out = median_time(
+                lambda occ=occ, sampling=sampling: ours_fn(occ, sampling), runs
+            )
             row["ours"] = t_ours
             row["ours_err"] = float(np.max(np.abs(np.asarray(out) - ref)))
             # Anisotropic spacing, accuracy only.
@@ -122,8 +128,10 @@ def main() -> int:
     def err(row, key):
         return f"{row[key]:.1e}" if key in row else "n/a"
 
-    print("| grid | runs | scipy ms | edt(parallel=2) ms | ours ms "
-          "| scipy/ours | edt/ours | max abs diff ours-scipy (aniso) | max abs diff edt-scipy |")
+    print(
+        "| grid | runs | scipy ms | edt(parallel=2) ms | ours ms "
+        "| scipy/ours | edt/ours | max abs diff ours-scipy (aniso) | max abs diff edt-scipy |"
+    )
     print("|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         print(

@@ -32,10 +32,11 @@ import time
 
 import numpy as np
 import pinocchio as pin
-from hevc_otpa.ik import IKConfig, solve_ik
-from hevc_otpa.robot import Robot
 from numpy.linalg import norm, solve
 from tqdm import tqdm
+
+from hevc_otpa.ik import IKConfig, solve_ik
+from hevc_otpa.robot import Robot
 
 TOL_POS = 1e-4  # m
 TOL_ROT = 1e-3  # rad

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import math
 
-import brute
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+import brute
 
 
 def grid_with(shape, cells):

@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
+
 from hevc_otpa.ik import REASONS, IKConfig, IKResult, solve_ik
 from hevc_otpa.robot import Robot
 

@@ -6,16 +6,17 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-import brute
-import hevc_otpa as ho
 import numpy as np
 import pytest
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+import brute
+import hevc_otpa as ho
 from hevc_otpa import reference
 from hevc_otpa.errors import InvalidInputError, NoPathError, SearchLimitError
 from hevc_otpa.reference import geometry as geo
 from hevc_otpa.result import PlanResult
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import dijkstra
 
 REPO = Path(__file__).resolve().parents[1]
 STREET = REPO / "data" / "movingai-street"

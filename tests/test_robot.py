@@ -10,6 +10,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pinocchio as pin
 import pytest
+
 from hevc_otpa.robot import Robot, RobotDataNotFoundError, example_robot_data_dir
 
 PANDA_READY = [0.0, -math.pi / 4, 0.0, -3 * math.pi / 4, 0.0, math.pi / 2, math.pi / 4]

@@ -8,11 +8,11 @@ from __future__ import annotations
 
 from importlib import import_module
 
+from . import maps, reference
 from ._core import __version__
 from .errors import InvalidInputError, NoPathError, PlanningError, SearchLimitError
 from .grid import OccupancyGrid, edt
 from .planning import PlanResult, Weights, plan, plan_many
-from . import maps, reference
 
 _LAZY = {
     # name: (module, attribute)

@@ -24,7 +24,7 @@
 //!    plane = all cells with one axis-0 index; planes in parallel), so each
 //!    plane is gathered from the chunk buffers once and stays in cache for
 //!    the remaining passes; the strided axis 1 of a 3-D plane is processed in
-//!    tiles of [`TILE`] adjacent lines copied into a small contiguous buffer.
+//!    tiles of 16 adjacent lines copied into a small contiguous buffer.
 //!    The last pass takes the square root on the fly. When there are too few
 //!    planes to keep every thread busy, the planes go one at a time with rows
 //!    and tiles in parallel instead.
@@ -65,7 +65,9 @@ const MAX_AXIS: usize = (u32::MAX / 2) as usize;
 /// axis of length 0 or more than `2^31 - 1`, when `occupied.len()` is not the
 /// product of `shape`, when `sampling.len()` differs from the number of axes,
 /// when a spacing is not finite or not > 0, or when the spacings are so
-/// extreme that squared distances would leave the `f64` range.
+/// extreme that squared distances would leave the `f64` range (smallest
+/// spacing below ~1.5e-154, grid extent `Σ shape[i]·sampling[i]` above 1e150,
+/// or extent / smallest spacing above 1e100).
 pub fn edt(occupied: &[bool], shape: &[usize], sampling: &[f64]) -> crate::Result<Vec<f64>> {
     let (dims, spacing) = validate(occupied, shape, sampling)?;
     Ok(transform(occupied, dims, spacing))
@@ -120,16 +122,16 @@ fn validate(
             occupied.len()
         )));
     }
-    // Every pass works in squared cell units of its own axis: the largest
-    // value is about (extent / min spacing)², which must stay well inside f64.
+    // Squared distances (up to extent²) and the passes' squared cell units
+    // (up to (extent / min spacing)², times a line length in the pop test)
+    // must stay well inside f64: this only rejects absurd spacings.
     let extent: f64 = shape
         .iter()
         .zip(sampling)
         .map(|(&n, &s)| n as f64 * s)
         .sum();
     let smin = sampling.iter().copied().fold(f64::INFINITY, f64::min);
-    let ratio = extent / smin;
-    if !(smin * smin >= f64::MIN_POSITIVE && (4.0 * ratio * ratio).is_finite()) {
+    if !(smin * smin >= f64::MIN_POSITIVE && extent <= 1e150 && extent / smin <= 1e100) {
         return Err(invalid(format!(
             "sampling {sampling:?} is out of the supported range for shape {shape:?} \
              (squared distances would leave the f64 range)"
@@ -663,6 +665,11 @@ mod tests {
             let m = invalid_msg(edt(&[true; 6], &[2, 3], &[bad, 1.0]));
             assert!(m.starts_with("sampling[0] must be finite and > 0"), "{m}");
         }
+        for bad in [[1e-200, 1.0], [1e200, 1e200], [1e-60, 1e60]] {
+            let m = invalid_msg(edt(&[true; 6], &[2, 3], &bad));
+            assert!(m.contains("out of the supported range"), "{m}");
+        }
+        assert!(edt(&[true; 6], &[2, 3], &[1e-40, 1e40]).is_ok());
         let m = invalid_msg(edt(&[], &[3, 0], &[1.0, 1.0]));
         assert!(m.contains("shape[1]"), "{m}");
         let m = invalid_msg(edt(&[], &[0], &[1.0]));

@@ -20,8 +20,21 @@ the Δ = 0 no-crossing/no-pinch test otherwise, in 2D and 3D.
 
 from __future__ import annotations
 
+
+def _dist(a, b) -> float:
+    """Euclidean distance summed axis by axis (the same rounding as the Rust core,
+    so both break ties identically)."""
+    return math.sqrt(sum((x - y) * (x - y) for x, y in zip(a, b)))
+
+
+def _f32(h: float) -> float:
+    """``h`` rounded to float32: the open-list tie-break precision of the Rust core."""
+    return float(np.float32(h))
+
 import heapq
 import math
+
+import numpy as np
 import time
 
 from ..errors import NoPathError
@@ -65,7 +78,7 @@ class Tree:
             self.closed[n] = 1
         self.parent[self.root] = self.root
         self.parent[first] = self.root
-        self.g[first] = math.dist(self.position(self.root), self.position(first))
+        self.g[first] = _dist(self.position(self.root), self.position(first))
         self.clearance_root = (
             geo.point_clearance(space.cg, space.start) if space.delta > 0.0 else 0.0
         )
@@ -84,7 +97,7 @@ class Tree:
         if space.delta > 0.0:
             da = self.clearance_root if a == self.root else space.node_clearance[a]
             db = self.clearance_root if b == self.root else space.node_clearance[b]
-            if geo.lipschitz_bound(da, db, math.dist(pa, pb)) >= space.delta + 1e-12:
+            if geo.lipschitz_bound(da, db, _dist(pa, pb)) >= space.delta + 1e-12:
                 return True
         return space.segment_ok(pa, pb)
 
@@ -106,8 +119,8 @@ def _search(grid, start, goal, clearance, max_expansions, timeout, lazy: bool) -
     target = space.goal_node
     goal_pos = space.centre(target)
     first = space.start_node
-    h0 = math.dist(tree.position(first), goal_pos)
-    heap = [(g[first] + h0, h0, first)]
+    h0 = _dist(tree.position(first), goal_pos)
+    heap = [(g[first] + h0, _f32(h0), first)]
     expanded, generated = 0, 1
     while heap:
         _, _, node = heapq.heappop(heap)
@@ -127,8 +140,8 @@ def _search(grid, start, goal, clearance, max_expansions, timeout, lazy: bool) -
             if cand < g[nxt]:
                 g[nxt] = cand
                 parent[nxt] = via
-                h = math.dist(tree.position(nxt), goal_pos)
-                heapq.heappush(heap, (cand + h, h, nxt))
+                h = _dist(tree.position(nxt), goal_pos)
+                heapq.heappush(heap, (cand + h, _f32(h), nxt))
                 generated += 1
     else:
         raise NoPathError(f"no path from start to goal (expanded {expanded} nodes)")
@@ -144,8 +157,11 @@ def relax(tree: Tree, node: int, nxt: int, cost: float, lazy: bool) -> tuple[flo
     Path 2 (through ``parent(node)``) when it has line of sight (assumed for
     Lazy Theta*), else path 1 (through ``node``)."""
     up = tree.parent[node]
-    if up != node and (lazy or tree.line_of_sight(up, nxt)):
-        return tree.g[up] + math.dist(tree.position(up), tree.position(nxt)), up
+    if up != node:
+        via = tree.g[up] + _dist(tree.position(up), tree.position(nxt))
+        # Only a path 2 that would improve g(nxt) is worth a line-of-sight test.
+        if lazy or (via < tree.g[nxt] and tree.line_of_sight(up, nxt)):
+            return via, up
     return tree.g[node] + cost, node
 
 

@@ -33,9 +33,11 @@ pub fn moves<const D: usize>(g: &Grid<D>) -> Vec<Move<D>> {
     let n = 3usize.pow(D as u32);
     let strides = g.strides();
     for code in 0..n {
+        // Lexicographic order, last axis fastest (as `itertools.product`), so
+        // the reference planners visit neighbours in the same order.
         let mut off = [0i64; D];
         let mut c = code;
-        for o in off.iter_mut() {
+        for o in off.iter_mut().rev() {
             *o = (c % 3) as i64 - 1;
             c /= 3;
         }

@@ -4,11 +4,11 @@
 //! Theta* tries, for every relaxation `s → s'`, the straight segment from
 //! `parent(s)` to `s'`; Lazy Theta* assumes it and verifies the line of
 //! sight only when `s'` is expanded, falling back to its best expanded
-//! neighbour. Both use the Euclidean heuristic. The start and goal points are
-//! joined to their cell centres and, when the line of sight allows, the
-//! centres are skipped.
+//! neighbour. Both use the Euclidean heuristic. A start point off its cell's
+//! centre becomes a virtual root whose only child is that centre; the goal
+//! point is joined to its cell's centre.
 
-use super::astar::{assemble, endpoint_node, no_path};
+use super::astar::{endpoint_node, no_path};
 use super::graph::CellGraph;
 use super::heap::{key, node_of};
 use super::{dist, validate, Budget, Plan, Query, Stats, Workspace};
@@ -35,16 +35,26 @@ pub fn theta_star<const D: usize>(
     validate(g, q)?;
     let budget = Budget::new(q.limits);
     let graph = CellGraph::new(g, q.delta);
-    ws.reset(g.len());
+    // One extra node id: the virtual root at the start point (when the start
+    // is not its cell's centre), whose only child is that centre; any-angle
+    // parents can then reach back to the start point itself.
+    ws.reset(g.len() + 1);
     let s = endpoint_node(&graph, ws, "start", &q.start)?;
     let t = endpoint_node(&graph, ws, "goal", &q.goal)?;
-    let pos = |k: usize| Grid::<D>::centre(g.cell_of_index(k));
-    let goal_c = pos(t);
+    let centre = |k: usize| Grid::<D>::centre(g.cell_of_index(k));
+    let root = if centre(s) == q.start { s } else { g.len() };
+    let pos = |k: usize| if k == root { q.start } else { centre(k) };
+    let goal_c = centre(t);
     let mut stats = Stats::default();
     let delta = q.delta;
-    ws.set(s, 0.0, s);
-    let h0 = dist(&pos(s), &goal_c);
-    ws.heap.push(key(h0, h0, s as u32));
+    ws.set(root, 0.0, root);
+    if root != s {
+        ws.close(root);
+        ws.set(s, dist(&q.start, &centre(s)), root);
+    }
+    let g0 = ws.g(s);
+    let h0 = dist(&centre(s), &goal_c);
+    ws.heap.push(key(g0 + h0, h0, s as u32));
     stats.generated = 1;
     while let Some(top) = ws.heap.pop() {
         let k = node_of(top) as usize;
@@ -52,7 +62,7 @@ pub fn theta_star<const D: usize>(
             continue;
         }
         let c = g.cell_of_index(k);
-        if variant == Variant::Lazy && k != s {
+        if variant == Variant::Lazy && ws.parent(k) != k {
             let p = ws.parent(k);
             stats.los_checks += 1;
             if !line_of_sight(g, &pos(p), &Grid::<D>::centre(c), delta) {
@@ -69,8 +79,10 @@ pub fn theta_star<const D: usize>(
         }
         if k == t {
             stats.runtime_s = budget.elapsed();
-            let path = shortcut_ends(g, assemble(g, ws, q, s, t), delta, &mut stats);
-            return Ok(Plan { path, stats });
+            return Ok(Plan {
+                path: trace(ws, q, root, t, pos),
+                stats,
+            });
         }
         budget.check(stats.expanded)?;
         ws.close(k);
@@ -109,25 +121,24 @@ pub fn theta_star<const D: usize>(
     Err(no_path(g, q, &stats))
 }
 
-/// Drops the start/goal cell centres when the start/goal see the next/previous waypoint.
-fn shortcut_ends<const D: usize>(
-    g: &Grid<D>,
-    mut path: Vec<[f64; D]>,
-    delta: f64,
-    stats: &mut Stats,
+/// `[start, parents…, goal]` from the parent chain ending at `t`.
+fn trace<const D: usize>(
+    ws: &Workspace,
+    q: &Query<D>,
+    root: usize,
+    t: usize,
+    pos: impl Fn(usize) -> [f64; D],
 ) -> Vec<[f64; D]> {
-    if path.len() >= 3 {
-        stats.los_checks += 1;
-        if line_of_sight(g, &path[0], &path[2], delta) {
-            path.remove(1);
-        }
+    let mut chain = vec![t];
+    while *chain.last().unwrap() != root {
+        chain.push(ws.parent(*chain.last().unwrap()));
     }
-    let n = path.len();
-    if n >= 3 {
-        stats.los_checks += 1;
-        if line_of_sight(g, &path[n - 3], &path[n - 1], delta) {
-            path.remove(n - 2);
-        }
+    let mut path: Vec<[f64; D]> = chain.iter().rev().map(|&k| pos(k)).collect();
+    if path[0] != q.start {
+        path.insert(0, q.start);
+    }
+    if *path.last().unwrap() != q.goal {
+        path.push(q.goal);
     }
     path
 }
