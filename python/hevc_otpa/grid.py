@@ -59,7 +59,13 @@ def edt(occupied, sampling=1.0) -> np.ndarray:
     if arr.dtype != np.bool_:
         raise InvalidInputError(f"occupied must be a bool array, got dtype {arr.dtype}")
     arr = np.ascontiguousarray(arr)
-    samp = np.broadcast_to(np.asarray(sampling, dtype=np.float64), (arr.ndim,))
+    samp = np.atleast_1d(np.asarray(sampling, dtype=np.float64))
+    if samp.shape == (1,):
+        samp = np.repeat(samp, arr.ndim)
+    if samp.shape != (arr.ndim,):
+        raise InvalidInputError(
+            f"sampling must be a number or {arr.ndim} numbers (one per axis), got {samp.tolist()}"
+        )
     return _edt(arr, [float(s) for s in samp])
 
 
