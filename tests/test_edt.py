@@ -37,7 +37,9 @@ def test_matches_scipy(ndim):
 
 def test_street_map_exact():
     occ = ho.OccupancyGrid.from_movingai(ho.maps.street_map("Boston_0_256")[0]).occupied
-    np.testing.assert_allclose(ho.edt(occ, 0.5), distance_transform_edt(~occ, sampling=0.5), atol=1e-9)
+    np.testing.assert_allclose(
+        ho.edt(occ, 0.5), distance_transform_edt(~occ, sampling=0.5), atol=1e-9
+    )
 
 
 def test_no_obstacle_is_infinite():

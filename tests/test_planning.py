@@ -11,10 +11,10 @@
 
 from __future__ import annotations
 
-import brute
 import numpy as np
 import pytest
 
+import brute
 import hevc_otpa as ho
 from hevc_otpa.maps import load_scen, street_map, street_maps
 
@@ -24,7 +24,9 @@ METHODS = ["astar", "theta*", "lazy-theta*"]
 def _queries(name, every):
     m, s = street_map(name)
     g = ho.OccupancyGrid.from_movingai(m)
-    return g, [(np.array(q.start) + 0.5, np.array(q.goal) + 0.5, q.optimal) for q in load_scen(s)[::every]]
+    return g, [
+        (np.array(q.start) + 0.5, np.array(q.goal) + 0.5, q.optimal) for q in load_scen(s)[::every]
+    ]
 
 
 @pytest.fixture(scope="module")
@@ -107,7 +109,9 @@ def test_3d_paths_delta_safe(delta_cells):
                 for p, q in zip(r.path[:-1], r.path[1:], strict=True):
                     pts = p + s * (q - p)
                     cells = g.world_to_cell(pts)
-                    inside = np.all((pts - g.cell_to_world(cells)) ** 2 < (0.5 * 0.05 - 1e-9) ** 2, axis=1)
+                    inside = np.all(
+                        (pts - g.cell_to_world(cells)) ** 2 < (0.5 * 0.05 - 1e-9) ** 2, axis=1
+                    )
                     assert not np.any(g.occupied[tuple(cells[inside].T)])
 
 
@@ -159,7 +163,9 @@ def test_no_path_and_limits(method):
     with pytest.raises(ho.SearchLimitError, match="max_expansions = 5"):
         ho.plan(g2, [0.5, 0.5], [29.0, 29.0], method=method, max_expansions=5)
     assert issubclass(ho.SearchLimitError, ho.PlanningError)
-    many = ho.plan_many(g, [[1.0, 1.0], [1.0, 1.0]], [[9.0, 9.0], [4.0, 4.0]], method=method, errors="none")
+    many = ho.plan_many(
+        g, [[1.0, 1.0], [1.0, 1.0]], [[9.0, 9.0], [4.0, 4.0]], method=method, errors="none"
+    )
     assert many[0] is None and many[1] is not None
 
 

@@ -241,9 +241,7 @@ class OccupancyGrid:
 
     def segment_clearance(self, p, q) -> float:
         """Exact minimum of D over the segment p → q, metres."""
-        return self._core.segment_clearance(
-            _point(p, self.ndim, "p"), _point(q, self.ndim, "q")
-        )
+        return self._core.segment_clearance(_point(p, self.ndim, "p"), _point(q, self.ndim, "q"))
 
     def path_clearance(self, path) -> float:
         """Exact minimum of D over a (K, d) polyline, metres."""

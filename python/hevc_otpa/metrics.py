@@ -16,8 +16,14 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["curvature_profile", "curvature_var", "mean_curvature", "path_length", "turn_angles",
-           "turn_total"]
+__all__ = [
+    "curvature_profile",
+    "curvature_var",
+    "mean_curvature",
+    "path_length",
+    "turn_angles",
+    "turn_total",
+]
 
 
 def _clean(path) -> np.ndarray:

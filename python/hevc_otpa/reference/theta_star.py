@@ -31,11 +31,12 @@ def _f32(h: float) -> float:
     """``h`` rounded to float32: the open-list tie-break precision of the Rust core."""
     return float(np.float32(h))
 
+
 import heapq
 import math
+import time
 
 import numpy as np
-import time
 
 from ..errors import NoPathError
 from ..result import PlanResult

@@ -1,0 +1,52 @@
+"""Type stubs for the Rust extension ``hevc_otpa._core`` (see rust/src/python/mod.rs).
+
+All coordinates are world metres; arrays are float64 unless stated.
+"""
+
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+MAX_CELLS: int
+
+class CoreGrid:
+    """Immutable Rust grid: occupancy (C-order bool) + run-length pillars."""
+
+    def __init__(
+        self, occupied: npt.NDArray[np.bool_], resolution: float, origin: list[float]
+    ) -> None: ...
+    @property
+    def ndim(self) -> int: ...
+    def clearance(
+        self, points: npt.NDArray[np.float64], cap: float | None = None
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        """(N,) exact D and (N, d) nearest obstacle points (NaN beyond ``cap``)."""
+    def segment_clearance(self, p: list[float], q: list[float]) -> float: ...
+    def path_clearance(self, path: npt.NDArray[np.float64]) -> float: ...
+    def line_of_sight(self, p: list[float], q: list[float], clearance: float) -> bool: ...
+    def point_valid_zero(self, p: list[float]) -> bool: ...
+    def plan(
+        self,
+        method_name: str,
+        start: list[float],
+        goal: list[float],
+        clearance: float,
+        max_expansions: int | None = None,
+        timeout: float | None = None,
+    ) -> tuple[npt.NDArray[np.float64], int, int, int, float]:
+        """(path (K, d), expanded, generated, los_checks, runtime_s)."""
+    def plan_many(
+        self,
+        method_name: str,
+        starts: npt.NDArray[np.float64],
+        goals: npt.NDArray[np.float64],
+        clearance: float,
+        max_expansions: int | None = None,
+        timeout: float | None = None,
+    ) -> list[Any]:
+        """Per query the ``plan`` tuple or the exception instance."""
+
+def edt(occupied: npt.NDArray[np.bool_], sampling: list[float]) -> npt.NDArray[np.float64]: ...
+def num_threads() -> int: ...

@@ -1,0 +1,371 @@
+"""The package's own benchmarks: ``hevc-otpa bench SUITE [--quick]``.
+
+Every suite measures ours against a baseline *in the same process*, reports
+medians and ratios as a markdown table, and writes ``<out>/<suite>.md``,
+``<out>/<suite>.json`` and a PNG plot. Absolute times drift on shared
+machines; the ratios are the figures to quote.
+
+Suites
+------
+``edt``        ``ho.edt`` vs scipy and the ``edt`` package (seung-lab, parallel=2)
+               on a 1024² street grid and a 256³ random grid (10% occupied).
+``search``     A*, Theta*, Lazy Theta* (Rust) vs ``pyastar2d`` and the pure-Python
+               reference planners on the 100 longest queries of a 512 street map.
+``plan-many``  ``plan_many`` (all cores) vs a serial loop of single queries.
+``street``     every query of the street maps: A* against the ``.scen`` optimum,
+               any-angle planners not longer than it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from . import maps
+from .grid import OccupancyGrid, edt
+
+__all__ = ["SUITES", "main"]
+
+
+def _median_time(fn: Callable[[], object], runs: int) -> tuple[float, object]:
+    out = fn()  # warm-up, also the value checked for accuracy
+    ts = []
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t0)
+    return statistics.median(ts), out
+
+
+def _table(rows: list[dict], cols: list[str]) -> str:
+    def fmt(v):
+        if isinstance(v, float):
+            return f"{v:.4g}"
+        return str(v)
+
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    lines += ["| " + " | ".join(fmt(r.get(c, "")) for c in cols) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def _progress(iterable, desc: str, total: int | None = None):
+    from tqdm import tqdm
+
+    return tqdm(iterable, desc=desc, total=total, leave=False, disable=None)
+
+
+def _bar_plot(
+    path: Path, title: str, labels: list[str], series: dict[str, list[float]], ylabel: str
+):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 4.2))
+    x = np.arange(len(labels))
+    width = 0.8 / max(1, len(series))
+    for k, (name, vals) in enumerate(series.items()):
+        vals = [np.nan if v is None else v for v in vals]
+        ax.bar(x + (k - (len(series) - 1) / 2) * width, vals, width, label=name)
+    ax.set_xticks(x, labels)
+    ax.set_yscale("log")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.legend()
+    ax.grid(axis="y", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+# --------------------------------------------------------------------- edt
+def _street_1024() -> np.ndarray:
+    occ = maps.load_movingai(maps.street_map("Berlin_0_512")[0])
+    return np.ascontiguousarray(np.repeat(np.repeat(occ, 2, axis=0), 2, axis=1))
+
+
+def bench_edt(quick: bool, out: Path) -> str:
+    """EDT: ours vs scipy vs the ``edt`` package on the same grids."""
+    from scipy import ndimage
+
+    try:
+        import edt as seung
+    except ImportError:
+        seung = None
+    grids = [
+        ("street 1024²", _street_1024(), (1.0, 1.0), 3 if quick else 7),
+        (
+            "random 256³ 10%",
+            np.random.default_rng(42).random((256,) * 3) < 0.1,
+            (1.0,) * 3,
+            1 if quick else 3,
+        ),
+    ]
+    if quick:
+        grids[1] = (
+            "random 128³ 10%",
+            np.random.default_rng(42).random((128,) * 3) < 0.1,
+            (1.0,) * 3,
+            3,
+        )
+    rows = []
+    for name, occ, samp, runs in _progress(grids, "edt"):
+        free = ~occ
+        t_ours, ours = _median_time(lambda occ=occ, samp=samp: edt(occ, samp), runs)
+        t_sc, ref = _median_time(
+            lambda free=free, samp=samp: ndimage.distance_transform_edt(free, sampling=samp), runs
+        )
+        row = {
+            "grid": name,
+            "ours_ms": 1e3 * t_ours,
+            "scipy_ms": 1e3 * t_sc,
+            "scipy/ours": t_sc / t_ours,
+            "max_err_vs_scipy": float(np.max(np.abs(ours - ref))),
+        }
+        if seung is not None:
+            t_e, _ = _median_time(
+                lambda free=free, samp=samp: seung.edt(free, anisotropy=samp, parallel=2), runs
+            )
+            row.update({"edt_pkg_ms": 1e3 * t_e, "edt_pkg/ours": t_e / t_ours})
+        rows.append(row)
+    _bar_plot(
+        out / "edt.png",
+        "Euclidean distance transform (median, log scale)",
+        [r["grid"] for r in rows],
+        {
+            "ours (f64, exact)": [r["ours_ms"] for r in rows],
+            "scipy": [r["scipy_ms"] for r in rows],
+            "edt pkg (f32, parallel=2)": [r.get("edt_pkg_ms") for r in rows],
+        },
+        "ms",
+    )
+    _save(out, "edt", rows)
+    return _table(
+        rows,
+        [
+            "grid",
+            "ours_ms",
+            "scipy_ms",
+            "edt_pkg_ms",
+            "scipy/ours",
+            "edt_pkg/ours",
+            "max_err_vs_scipy",
+        ],
+    )
+
+
+# ------------------------------------------------------------------ search
+def _longest(name: str, n: int):
+    m, s = maps.street_map(name)
+    g = OccupancyGrid.from_movingai(m)
+    sc = sorted(maps.load_scen(s), key=lambda q: -q.optimal)[:n]
+    return g, sc
+
+
+def bench_search(quick: bool, out: Path, map_name: str = "Berlin_0_512") -> str:
+    """Grid searches on the longest queries of a 512 street map, interleaved per query."""
+    from . import reference
+
+    try:
+        import pyastar2d
+    except ImportError:
+        pyastar2d = None
+    n = 20 if quick else 100
+    n_ref_theta = 3 if quick else 8
+    g, sc = _longest(map_name, n)
+    core = g._core
+    weights = np.where(g.occupied, np.inf, 1.0).astype(np.float32)
+    times: dict[str, list[float]] = {}
+    expansions: dict[str, list[int]] = {}
+
+    def timed(key, fn):
+        t0 = time.perf_counter()
+        r = fn()
+        times.setdefault(key, []).append(time.perf_counter() - t0)
+        return r
+
+    for i, q in enumerate(_progress(sc, "search")):
+        a = [q.start[0] + 0.5, q.start[1] + 0.5]
+        b = [q.goal[0] + 0.5, q.goal[1] + 0.5]
+        for m in ("astar", "theta*", "lazy-theta*"):
+            r = timed(m, lambda m=m: core.plan(m, a, b, 0.0))
+            expansions.setdefault(m, []).append(r[1])
+        if pyastar2d is not None:
+            timed(
+                "pyastar2d",
+                lambda: pyastar2d.astar_path(weights, q.start, q.goal, allow_diagonal=True),
+            )
+        r = timed("reference astar", lambda: reference.astar(g, a, b))
+        expansions.setdefault("reference astar", []).append(r.nodes_expanded)
+        if i < n_ref_theta:
+            timed("reference theta*", lambda: reference.theta_star(g, a, b))
+    med = {k: statistics.median(v) for k, v in times.items()}
+    # ratios on the same queries
+    rows = []
+    for k, v in times.items():
+        row = {"method": k, "queries": len(v), "median_ms": 1e3 * med[k]}
+        if k in expansions:
+            row["median_expanded"] = int(statistics.median(expansions[k]))
+        rows.append(row)
+    ratios = {
+        "pyastar2d / ours A*": (med.get("pyastar2d", np.nan) / med["astar"]),
+        "reference A* / ours A*": med["reference astar"] / med["astar"],
+        "reference Theta* / ours Theta* (first queries)": (
+            statistics.median(times["reference theta*"])
+            / statistics.median(times["theta*"][:n_ref_theta])
+        ),
+    }
+    _bar_plot(
+        out / "search.png",
+        f"{map_name}: {n} longest queries (median per query)",
+        [r["method"] for r in rows],
+        {"median ms": [r["median_ms"] for r in rows]},
+        "ms",
+    )
+    _save(out, "search", {"rows": rows, "ratios": ratios, "map": map_name})
+    text = _table(rows, ["method", "queries", "median_ms", "median_expanded"])
+    text += "\n\n" + "\n".join(f"- {k}: **{v:.2f}×**" for k, v in ratios.items())
+    return text
+
+
+# --------------------------------------------------------------- plan-many
+def bench_plan_many(quick: bool, out: Path, map_name: str = "Berlin_0_512") -> str:
+    """Throughput of plan_many (all cores) against a serial loop of the same queries."""
+    from ._core import num_threads
+
+    m, s = maps.street_map(map_name)
+    g = OccupancyGrid.from_movingai(m)
+    sc = maps.load_scen(s)[:: 20 if quick else 5]
+    starts = np.array([[q.start[0] + 0.5, q.start[1] + 0.5] for q in sc])
+    goals = np.array([[q.goal[0] + 0.5, q.goal[1] + 0.5] for q in sc])
+    rows = []
+    for method in ("astar", "theta*"):
+        if method == "theta*":
+            starts_m, goals_m = starts[::4], goals[::4]
+        else:
+            starts_m, goals_m = starts, goals
+        reps = []
+        for _ in range(3):
+            t0 = time.perf_counter()
+            for a, b in zip(starts_m, goals_m, strict=True):
+                g._core.plan(method, list(a), list(b), 0.0)
+            t_serial = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            g._core.plan_many(method, starts_m, goals_m, 0.0)
+            t_par = time.perf_counter() - t0
+            reps.append((t_serial, t_par))
+        ts = statistics.median(r[0] for r in reps)
+        tp = statistics.median(r[1] for r in reps)
+        rows.append(
+            {
+                "method": method,
+                "queries": len(starts_m),
+                "threads": num_threads(),
+                "serial_q_per_s": len(starts_m) / ts,
+                "plan_many_q_per_s": len(starts_m) / tp,
+                "speedup": ts / tp,
+            }
+        )
+    _save(out, "plan-many", rows)
+    return _table(
+        rows, ["method", "queries", "threads", "serial_q_per_s", "plan_many_q_per_s", "speedup"]
+    )
+
+
+# ------------------------------------------------------------------ street
+def bench_street(quick: bool, out: Path) -> str:
+    """Conformance sweep over every street query (the figures of the core issue)."""
+    rows = []
+    exceptions = []
+    for size, every in ((256, 10 if quick else 1), (512, 100 if quick else 13)):
+        tot = {
+            "maps": size,
+            "queries": 0,
+            "astar_mismatch": 0,
+            "theta*_longer": 0,
+            "lazy-theta*_longer": 0,
+            "theta*/optimum": [],
+            "lazy-theta*/optimum": [],
+        }
+        for path in _progress(maps.street_maps(size), f"street {size}"):
+            g = OccupancyGrid.from_movingai(path)
+            sc = maps.load_scen(path.with_name(path.name + ".scen"))[::every]
+            starts = np.array([[q.start[0] + 0.5, q.start[1] + 0.5] for q in sc])
+            goals = np.array([[q.goal[0] + 0.5, q.goal[1] + 0.5] for q in sc])
+            opt = np.array([q.optimal for q in sc])
+            tot["queries"] += len(sc)
+            for method in ("astar", "theta*", "lazy-theta*"):
+                res = g._core.plan_many(method, starts, goals, 0.0)
+                lengths = np.array(
+                    [np.linalg.norm(np.diff(r[0], axis=0), axis=1).sum() for r in res]
+                )
+                if method == "astar":
+                    bad = np.abs(lengths - opt) > 1e-6
+                    tot["astar_mismatch"] += int(bad.sum())
+                else:
+                    bad = lengths > opt + 1e-6
+                    tot[f"{method}_longer"] += int(bad.sum())
+                    tot[f"{method}/optimum"].extend((lengths / np.maximum(opt, 1e-12)).tolist())
+                for k in np.flatnonzero(bad):
+                    exceptions.append(f"{path.stem} {sc[k]} {method} {lengths[k]:.9f}")
+        for m in ("theta*", "lazy-theta*"):
+            r = tot.pop(f"{m}/optimum")
+            tot[f"mean {m}/optimum"] = float(np.mean(r))
+        rows.append(tot)
+    _save(out, "street", {"rows": rows, "exceptions": exceptions})
+    text = _table(
+        rows,
+        [
+            "maps",
+            "queries",
+            "astar_mismatch",
+            "theta*_longer",
+            "lazy-theta*_longer",
+            "mean theta*/optimum",
+            "mean lazy-theta*/optimum",
+        ],
+    )
+    if exceptions:
+        text += "\n\nExceptions:\n" + "\n".join(f"- {e}" for e in exceptions[:50])
+    return text
+
+
+SUITES: dict[str, Callable[..., str]] = {
+    "edt": bench_edt,
+    "search": bench_search,
+    "plan-many": bench_plan_many,
+    "street": bench_street,
+}
+
+
+def _save(out: Path, name: str, data) -> None:
+    (out / f"{name}.json").write_text(json.dumps(data, indent=2, default=str))
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="hevc-otpa bench", description=__doc__.split("\n")[0])
+    p.add_argument("suites", nargs="*", default=["all"], help=f"any of {sorted(SUITES)} or all")
+    p.add_argument("--quick", action="store_true", help="smaller workloads (for CI smoke runs)")
+    p.add_argument("--out", default="bench_out", help="output directory (default: bench_out)")
+    a = p.parse_args(argv)
+    names = list(SUITES) if a.suites == ["all"] else a.suites
+    unknown = set(names) - set(SUITES)
+    if unknown:
+        p.error(f"unknown suite(s) {sorted(unknown)}; choose from {sorted(SUITES)}")
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    for name in names:
+        t0 = time.perf_counter()
+        text = SUITES[name](a.quick, out)
+        header = f"## {name}  ({time.perf_counter() - t0:.1f} s, {os.cpu_count()} CPUs)\n\n"
+        (out / f"{name}.md").write_text(header + text + "\n")
+        print(header + text + "\n", flush=True)
+    return 0
