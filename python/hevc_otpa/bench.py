@@ -196,17 +196,17 @@ def bench_search(quick: bool, out: Path, map_name: str = "Berlin_0_512") -> str:
         a = [q.start[0] + 0.5, q.start[1] + 0.5]
         b = [q.goal[0] + 0.5, q.goal[1] + 0.5]
         for m in ("astar", "theta*", "lazy-theta*"):
-            r = timed(m, lambda m=m: core.plan(m, a, b, 0.0))
+            r = timed(m, lambda m=m, a=a, b=b: core.plan(m, a, b, 0.0))
             expansions.setdefault(m, []).append(r[1])
         if pyastar2d is not None:
             timed(
                 "pyastar2d",
-                lambda: pyastar2d.astar_path(weights, q.start, q.goal, allow_diagonal=True),
+                lambda q=q: pyastar2d.astar_path(weights, q.start, q.goal, allow_diagonal=True),
             )
-        r = timed("reference astar", lambda: reference.astar(g, a, b))
+        r = timed("reference astar", lambda a=a, b=b: reference.astar(g, a, b))
         expansions.setdefault("reference astar", []).append(r.nodes_expanded)
         if i < n_ref_theta:
-            timed("reference theta*", lambda: reference.theta_star(g, a, b))
+            timed("reference theta*", lambda a=a, b=b: reference.theta_star(g, a, b))
     med = {k: statistics.median(v) for k, v in times.items()}
     # ratios on the same queries
     rows = []

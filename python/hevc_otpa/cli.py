@@ -71,11 +71,12 @@ def demo(args) -> int:
         except ho.PlanningError as e:
             print(f"{method}: {e}")
     print(
-        f"map {args.map} {grid.shape}, resolution {args.resolution} m, grid build {1e3 * t_grid:.1f} ms"
+        f"map {args.map} {grid.shape}, resolution {args.resolution} m, "
+        f"grid build {1e3 * t_grid:.1f} ms"
     )
     print(
-        f"query {tuple(start.tolist())} -> {tuple(goal.tolist())}, margin Δ = {delta:g} m, octile optimum at Δ=0: "
-        f"{q.optimal * args.resolution:.3f} m\n"
+        f"query {tuple(start.tolist())} -> {tuple(goal.tolist())}, margin Δ = {delta:g} m, "
+        f"octile optimum at Δ=0: {q.optimal * args.resolution:.3f} m\n"
     )
     print(
         f"{'method':<13}{'length m':>10}{'expanded':>10}{'search ms':>11}{'min clear m':>13}"

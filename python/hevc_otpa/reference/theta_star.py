@@ -20,18 +20,6 @@ the Δ = 0 no-crossing/no-pinch test otherwise, in 2D and 3D.
 
 from __future__ import annotations
 
-
-def _dist(a, b) -> float:
-    """Euclidean distance summed axis by axis (the same rounding as the Rust core,
-    so both break ties identically)."""
-    return math.sqrt(sum((x - y) * (x - y) for x, y in zip(a, b)))
-
-
-def _f32(h: float) -> float:
-    """``h`` rounded to float32: the open-list tie-break precision of the Rust core."""
-    return float(np.float32(h))
-
-
 import heapq
 import math
 import time
@@ -42,6 +30,17 @@ from ..errors import NoPathError
 from ..result import PlanResult
 from . import geometry as geo
 from .astar import Limits, SearchSpace, build_space, full_path, make_result
+
+
+def _dist(a, b) -> float:
+    """Euclidean distance summed axis by axis (the same rounding as the Rust core,
+    so both break ties identically)."""
+    return math.sqrt(sum((x - y) * (x - y) for x, y in zip(a, b, strict=True)))
+
+
+def _f32(h: float) -> float:
+    """``h`` rounded to float32: the open-list tie-break precision of the Rust core."""
+    return float(np.float32(h))
 
 
 class Tree:
