@@ -3,7 +3,6 @@
 //! optimal lengths.
 
 use super::graph::{octile, CellGraph};
-use super::heap::{f_of, key, node_of, NOT_IN_HEAP};
 use super::{validate, Budget, Plan, Query, Stats, Workspace};
 use crate::clearance::point_clearance;
 use crate::error::{invalid, Error, Result};
@@ -100,26 +99,25 @@ pub fn astar<const D: usize>(g: &Grid<D>, q: &Query<D>, ws: &mut Workspace) -> R
     ws.set(s, 0.0, s);
     let h0 = octile(&Grid::<D>::centre(g.cell_of_index(s)), &goal_c);
     stats.generated = 1;
-    ws.iheap
-        .push_or_decrease(key(h0, h0, s as u32), &mut ws.pos);
+    ws.radix.push(h0, s as u32);
     // Fast lane: a successor whose f equals the f being expanded (within
     // EPS) is a minimum of the open list already (f is monotone under a
     // consistent heuristic), so it is expanded next without touching the
-    // heap. Choosing among minimal-f nodes is free in A*; the path found is
-    // optimal to within EPS. The heap is indexed (decrease-key), so no node
-    // is ever in it twice.
+    // heap. Choosing among minimal-f nodes is free in A*. The open list is a
+    // monotone radix heap over f quantised to 2^-30 cells; together the two
+    // keep the cost within 1e-8 cells of the optimum.
     const EPS: f64 = 1e-12;
     let mut lane: Vec<(u32, f64)> = Vec::new();
     loop {
         let (k, fk) = match lane.pop() {
             Some((k, f)) => (k as usize, f),
-            None => match ws.iheap.pop(&mut ws.pos) {
-                Some(top) => (node_of(top) as usize, f_of(top)),
+            None => match ws.radix.pop() {
+                Some((f, n)) => (n as usize, f),
                 None => break,
             },
         };
         if ws.is_closed(k) {
-            continue;
+            continue; // a stale duplicate
         }
         if k == t {
             stats.runtime_s = budget.elapsed();
@@ -138,12 +136,11 @@ pub fn astar<const D: usize>(g: &Grid<D>, q: &Query<D>, ws: &mut Workspace) -> R
             let gn = gk + cost;
             if gn < ws.g_of(n) && !ws.is_closed(n) {
                 ws.set(n, gn, k);
-                let h = octile(&Grid::<D>::centre(cn), &goal_c);
-                let f = gn + h;
-                if f <= flimit && ws.pos[n] == NOT_IN_HEAP {
+                let f = gn + octile(&Grid::<D>::centre(cn), &goal_c);
+                if f <= flimit {
                     lane.push((n as u32, f));
                 } else {
-                    ws.iheap.push_or_decrease(key(f, h, n as u32), &mut ws.pos);
+                    ws.radix.push(f, n as u32);
                 }
                 stats.generated += 1;
             }

@@ -218,6 +218,87 @@ impl IndexedHeap {
     }
 }
 
+/// Resolution of [`RadixHeap`] keys: `f` is quantised to multiples of this
+/// (cells), which bounds how far A* may deviate from the optimal cost.
+pub const RADIX_QUANTUM: f64 = 1.0 / (1u64 << 30) as f64;
+
+/// A monotone radix heap (Ahuja, Mehlhorn, Orlin & Tarjan 1990) over `f`
+/// quantised to [`RADIX_QUANTUM`]: O(1) pushes, cheap amortised pops, for
+/// searches whose popped `f` never decreases (A* with a consistent
+/// heuristic). A key below the last popped one is clamped up to it, which
+/// reorders by at most one quantum. Stale duplicates are the caller's to skip.
+#[derive(Debug, Clone)]
+pub struct RadixHeap {
+    buckets: Vec<Vec<(u64, u32)>>,
+    last: u64,
+    len: usize,
+}
+
+impl Default for RadixHeap {
+    fn default() -> Self {
+        Self {
+            buckets: vec![Vec::new(); 65],
+            last: 0,
+            len: 0,
+        }
+    }
+}
+
+impl RadixHeap {
+    /// Removes every entry (keeps allocations).
+    pub fn clear(&mut self) {
+        if self.len > 0 {
+            self.buckets.iter_mut().for_each(|b| b.clear());
+        }
+        self.last = 0;
+        self.len = 0;
+    }
+    /// Number of entries.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+    /// Whether the heap is empty.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+    #[inline]
+    fn bucket(&self, k: u64) -> usize {
+        (64 - (k ^ self.last).leading_zeros()) as usize
+    }
+    /// Inserts `node` with priority `f` (cells, ≥ 0).
+    #[inline]
+    pub fn push(&mut self, f: f64, node: u32) {
+        let k = ((f / RADIX_QUANTUM) as u64).max(self.last);
+        let b = self.bucket(k);
+        self.buckets[b].push((k, node));
+        self.len += 1;
+    }
+    /// Removes an entry of smallest key: `(f, node)`.
+    #[inline]
+    pub fn pop(&mut self) -> Option<(f64, u32)> {
+        if self.len == 0 {
+            return None;
+        }
+        if self.buckets[0].is_empty() {
+            let i = (1..65).find(|&i| !self.buckets[i].is_empty()).unwrap();
+            let moved = std::mem::take(&mut self.buckets[i]);
+            self.last = moved.iter().map(|e| e.0).min().unwrap();
+            for &e in &moved {
+                let b = self.bucket(e.0);
+                self.buckets[b].push(e);
+            }
+            // give the allocation back to the (now empty) bucket
+            let mut moved = moved;
+            moved.clear();
+            self.buckets[i] = moved;
+        }
+        self.len -= 1;
+        self.buckets[0]
+            .pop()
+            .map(|(k, n)| (k as f64 * RADIX_QUANTUM, n))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -267,6 +348,28 @@ mod tests {
             let k = h.pop(&mut pos).unwrap();
             assert_eq!((f_of(k), node_of(k)), (f, n));
             assert_eq!(pos[n as usize], NOT_IN_HEAP);
+        }
+    }
+
+    #[test]
+    fn radix_heap_monotone_order() {
+        let mut h = RadixHeap::default();
+        let mut s = 5u64;
+        let mut cur = 0.0;
+        let mut pending: Vec<f64> = Vec::new();
+        for step in 0..20000 {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1);
+            if step % 3 != 2 || pending.is_empty() {
+                let f = cur + ((s >> 40) as f64) / 1e5;
+                pending.push(f);
+                h.push(f, step as u32);
+            } else {
+                pending.sort_by(|a, b| b.total_cmp(a));
+                let want = pending.pop().unwrap();
+                let (f, _) = h.pop().unwrap();
+                assert!((f - want).abs() <= 2.0 * RADIX_QUANTUM, "{f} vs {want}");
+                cur = f;
+            }
         }
     }
 

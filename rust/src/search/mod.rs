@@ -137,6 +137,8 @@ pub struct Workspace {
     pub iheap: heap::IndexedHeap,
     /// Heap position per node, valid for nodes reached in this query.
     pub pos: Vec<u32>,
+    /// The monotone open list of A*.
+    pub radix: heap::RadixHeap,
 }
 
 impl Workspace {
@@ -161,6 +163,7 @@ impl Workspace {
         }
         self.heap.clear();
         self.iheap.clear();
+        self.radix.clear();
     }
 
     /// Whether node `k` has been reached in this query.
