@@ -86,6 +86,39 @@ pub(crate) fn no_path<const D: usize>(g: &Grid<D>, q: &Query<D>, stats: &Stats) 
     ))
 }
 
+/// Where relaxed successors go: the equal-f fast lane or the radix heap.
+struct Open<'a, const D: usize> {
+    lane: &'a mut Vec<(u32, f64)>,
+    flimit: f64,
+    goal: [f64; D],
+    generated: &'a mut u64,
+}
+
+impl<const D: usize> Open<'_, D> {
+    #[inline(always)]
+    fn relax(
+        &mut self,
+        ws: &mut Workspace,
+        k: usize,
+        gk: f64,
+        n: usize,
+        cn: [usize; D],
+        cost: f64,
+    ) {
+        let gn = gk + cost;
+        if gn < ws.g_of(n) && !ws.is_closed(n) {
+            ws.set(n, gn, k);
+            let f = gn + octile(&Grid::<D>::centre(cn), &self.goal);
+            if f <= self.flimit {
+                self.lane.push((n as u32, f));
+            } else {
+                ws.radix.push(f, n as u32);
+            }
+            *self.generated += 1;
+        }
+    }
+}
+
 /// A* from the start cell's centre to the goal cell's centre.
 pub fn astar<const D: usize>(g: &Grid<D>, q: &Query<D>, ws: &mut Workspace) -> Result<Plan<D>> {
     validate(g, q)?;
@@ -132,19 +165,28 @@ pub fn astar<const D: usize>(g: &Grid<D>, q: &Query<D>, ws: &mut Workspace) -> R
         let gk = ws.g(k);
         let c = g.cell_of_index(k);
         let flimit = fk + EPS * (1.0 + fk);
-        graph.for_each_move(ws, k, c, |ws, n, cn, cost| {
-            let gn = gk + cost;
-            if gn < ws.g_of(n) && !ws.is_closed(n) {
-                ws.set(n, gn, k);
-                let f = gn + octile(&Grid::<D>::centre(cn), &goal_c);
-                if f <= flimit {
-                    lane.push((n as u32, f));
-                } else {
-                    ws.radix.push(f, n as u32);
+        let mut open = Open {
+            lane: &mut lane,
+            flimit,
+            goal: goal_c,
+            generated: &mut stats.generated,
+        };
+        if let Some(mut mask) = graph.zero_mask(k) {
+            // Δ = 0 hot path, written out so the relaxation inlines.
+            while mask != 0 {
+                let m = &graph.moves[mask.trailing_zeros() as usize];
+                mask &= mask - 1;
+                let mut cn = c;
+                for a in 0..D {
+                    cn[a] = (cn[a] as i64 + m.off[a]) as usize;
                 }
-                stats.generated += 1;
+                open.relax(ws, k, gk, (k as isize + m.lin) as usize, cn, m.cost);
             }
-        });
+        } else {
+            graph.for_each_move(ws, k, c, |ws, n, cn, cost| {
+                open.relax(ws, k, gk, n, cn, cost)
+            });
+        }
     }
     Err(no_path(g, q, &stats))
 }

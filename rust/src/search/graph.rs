@@ -143,6 +143,13 @@ impl<'a, const D: usize> CellGraph<'a, D> {
         }
     }
 
+    /// The precomputed Δ = 0 move mask of node `k` (bit j = `moves[j]` is
+    /// valid), or `None` for Δ > 0. Lets a search inline its hot loop.
+    #[inline]
+    pub fn zero_mask(&self, k: usize) -> Option<u32> {
+        self.zero.map(|z| z[k])
+    }
+
     /// Node clearance, cached in the workspace (conservatively rounded down
     /// to f32; capped a little above Δ + half the longest move).
     #[inline]

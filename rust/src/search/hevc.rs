@@ -1,1 +1,497 @@
-//! HEVC: the paper's hybrid-expansion planner (being written).
+//! HEVC: the paper's hybrid-expansion planner (§4, §5, §14.2) with a
+//! certified clearance Δ, in 2D and 3D.
+//!
+//! # Nodes: the half-cell lattice
+//!
+//! The hybrid node set N = N_V ∪ N_E ∪ N_C (cell corners, edge midpoints,
+//! cell centres — and, in 3D, face centres) is exactly the half-cell lattice
+//! (ℤ/2)^d ∩ [0, n], a regular grid of spacing ½ cell. A lattice point is a
+//! node iff D ≥ Δ (Δ > 0) or `los::point_valid_zero` holds (Δ = 0). The
+//! [`Lattice`] precomputes, per grid and Δ, the exact D at every lattice
+//! point (one integer EDT on the lattice: the nearest point of a closed
+//! integer box to a half-integer point is a half-integer point) and the
+//! validity bits. The graph edges are never materialised.
+//!
+//! # Edges: certified moves, and why JPS applies exactly
+//!
+//! A lattice *move* goes to one of the 3^d − 1 neighbours (spacing ½). A
+//! move is taken by the fast search when every node of its bounding box is
+//! valid (no corner cutting). That certifies it, for both rules:
+//!
+//! * Δ > 0: for an integer box C and a half-lattice box B (a ½-square or
+//!   ½-cube, or a segment of it), dist(B, C) is attained at a corner of B —
+//!   per axis, B's interval either overlaps C's (then it has an endpoint in
+//!   it) or the gap is smallest at one of its endpoints. So min D over the
+//!   move's box is the min over its corners, all ≥ Δ.
+//! * Δ = 0: the open move lies in the cells around one bounding-box node
+//!   (the one with half-integer coordinates on every moving axis); that
+//!   node's validity (free cells non-empty and face-connected) is exactly
+//!   what the pinch-aware rule needs.
+//!
+//! Straight moves between valid nodes are thus always safe, and diagonal
+//! moves need their side nodes: the lattice is a regular 8/26-connected
+//! no-corner-cutting grid, on which Jump Point Search (Harabor & Grastien
+//! 2011/2014) is exact. Its successor rule here is derived, for any d, from
+//! the diagonal-first canonical ordering (see `hevc/rules.rs`: in 2D it is the
+//! classic rule; in 3D it is computed per 3×3×3 validity pattern and
+//! memoised). At Δ = 0 this graph contains the MovingAI cell-centre graph
+//! (a centre-to-centre move is two half-moves through a valid edge midpoint
+//! or corner) and has the same connectivity as the full line-of-sight
+//! lattice graph. At Δ > 0 a diagonal can be safe although a side node is
+//! not; the complete fallback below covers that.
+//!
+//! # Search: Theta* over jump points
+//!
+//! Best-first search whose open list holds jump points only. Each record
+//! keeps, separately, the JPS arrival directions (for pruning; a node keeps
+//! *every* direction it was reached by and a new direction re-expands just
+//! that direction, so no canonical path is lost to tie-breaking) and an
+//! any-angle parent (for cost): generating jump point j from k tries
+//! `parent(k) → j` under the certified line of sight (Theta* path 2), else
+//! `k → j` (the jump segment itself, certified by the lattice). Priority
+//! `f = g + h + λ·φΔ(n)` with `h = α·|n − goal|` (admissible, consistent).
+//! With β = γ = λ = 0 every popped node has g ≤ its lattice distance (the
+//! first unexpanded state of an optimal jump-point path is always open with
+//! f ≤ its lattice distance + h, and h is 1-Lipschitz), so the returned
+//! path is never longer than the lattice optimum, which at Δ = 0 is at most
+//! the MovingAI octile optimum.
+//!
+//! # Cost (paper §5)
+//!
+//! Edge cost `α·|pq| + β·|pq|·φΔ(p, q) + γ·κ`:
+//!
+//! * φΔ(p, q) is the mean shortfall of D below a soft band,
+//!   `mean_s max(0, Δ + band − D(s))`, sampled every ≤ ½ cell with D from
+//!   the nearest lattice node. The paper's literal φΔ, `mean max(0, Δ − D)`,
+//!   is identically 0 on admissible (Δ-safe) edges, so a band above Δ is
+//!   what makes it act. It is weighted by the edge length (i.e. the
+//!   integral of the shortfall) so that the cost of a straight run does not
+//!   depend on where it is cut into edges; an unweighted mean would make
+//!   the penalty of a long edge as small as that of a short one.
+//! * κ = 1 − cos(turn angle) between the incoming and the outgoing edge.
+//! * The node term of the priority is φΔ(n) = max(0, Δ + band − D(n)).
+//!
+//! With β, γ, λ > 0 the JPS symmetry argument no longer holds for the cost:
+//! the multi-objective cost is applied at the level of jump-point edges
+//! (any-angle parent choice, open-list order, string pulling), not per
+//! lattice move, and the search is no longer cost-optimal.
+//!
+//! # Termination and post-processing
+//!
+//! The start and the goal are arbitrary points: the start seeds the lattice
+//! nodes of its cell that it sees (itself when it is a lattice node); the
+//! goal's visible cell nodes are *targets* on which every jump stops.
+//! Δ-offset termination: a target, or any expanded node within
+//! [`TERM_RADIUS`] cells of the goal, connects to the goal when it (or its
+//! parent) is in certified sight of it; the search ends when the goal is
+//! popped. A straight start–goal segment is tried first. The few
+//! waypoints are then string-pulled (a waypoint is dropped when its
+//! neighbours see each other and the cost falls) and every final segment is
+//! re-checked with `los::line_of_sight`.
+//!
+//! # Completeness fallback
+//!
+//! When the jump search exhausts without reaching the goal (possible only
+//! at Δ > 0, see above) or a final segment fails its check, a complete
+//! Theta* over the full lattice neighbourhood runs, each move certified by
+//! its box or by the line of sight. It contains every A* (cell-centre)
+//! path, so HEVC finds a path whenever the Δ-constrained A* does.
+//!
+//! # Defaults
+//!
+//! See [`Weights::default`].
+
+mod jump;
+mod lattice;
+mod rules;
+mod search;
+#[cfg(test)]
+mod tests;
+
+use std::any::Any;
+use std::cell::RefCell;
+use std::sync::OnceLock;
+
+pub use lattice::Lattice;
+
+use self::jump::{Full, Jps2, JpsN, Targets};
+use self::rules::Rules;
+use self::search::{Cost, Counters, Ctx, Scratch};
+use super::{dist, validate, Budget, Plan, Query, Stats, Workspace};
+use crate::clearance::point_clearance;
+use crate::error::{invalid, Error, Result};
+use crate::grid::Grid;
+use crate::los::{line_of_sight, point_valid_zero};
+
+/// Δ-offset termination radius (cells): expanded nodes this close to the goal
+/// try a direct, certified connection to it.
+pub const TERM_RADIUS: f64 = 6.0;
+
+/// Weights of the multi-objective cost (module docs). Cell units.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Weights {
+    /// Length weight (> 0).
+    pub alpha: f64,
+    /// Clearance-penalty weight (≥ 0).
+    pub beta: f64,
+    /// Turn-penalty weight (≥ 0).
+    pub gamma: f64,
+    /// Node clearance penalty in the priority (≥ 0).
+    pub lam: f64,
+    /// Soft band above Δ, cells (≥ 0).
+    pub band: f64,
+}
+
+impl Default for Weights {
+    /// `alpha = 1, beta = 0.05, gamma = 0.1, lam = 0.05, band = 1`.
+    fn default() -> Self {
+        Self {
+            alpha: 1.0,
+            beta: 0.05,
+            gamma: 0.1,
+            lam: 0.05,
+            band: 1.0,
+        }
+    }
+}
+
+impl Weights {
+    /// Pure any-angle shortest-path weights (β = γ = λ = 0).
+    pub fn length_only() -> Self {
+        Self {
+            alpha: 1.0,
+            beta: 0.0,
+            gamma: 0.0,
+            lam: 0.0,
+            band: 0.0,
+        }
+    }
+
+    fn validate(&self) -> Result<()> {
+        for (n, v) in [
+            ("beta", self.beta),
+            ("gamma", self.gamma),
+            ("lam", self.lam),
+            ("band", self.band),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(invalid(format!(
+                    "weight {n} must be finite and >= 0, got {v}"
+                )));
+            }
+        }
+        if !(self.alpha.is_finite() && self.alpha > 0.0) {
+            return Err(invalid(format!(
+                "weight alpha must be finite and > 0, got {}",
+                self.alpha
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// What one HEVC query did, beyond [`Stats`].
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Report {
+    /// The complete fallback search ran.
+    pub fallback: bool,
+    /// Records whose cost improved after expansion (re-expanded).
+    pub reopened: u64,
+    /// Expansions of a node for a newly seen arrival direction.
+    pub dir_reexpansions: u64,
+    /// Waypoints before string pulling.
+    pub raw_waypoints: usize,
+    /// Final segments that failed the certified check (then the fallback ran).
+    pub certify_failures: u64,
+}
+
+thread_local! {
+    static SCRATCH: RefCell<Scratch> = RefCell::new(Scratch::default());
+}
+
+fn rules<const D: usize>() -> &'static Rules<D> {
+    static R2: OnceLock<Rules<2>> = OnceLock::new();
+    static R3: OnceLock<Rules<3>> = OnceLock::new();
+    let any: &'static dyn Any = match D {
+        2 => R2.get_or_init(Rules::new),
+        3 => R3.get_or_init(Rules::new),
+        _ => unreachable!("grids are 2D or 3D"),
+    };
+    any.downcast_ref::<Rules<D>>()
+        .expect("rules of dimension D")
+}
+
+/// Checks that an endpoint is Δ-safe (like `astar::endpoint_node`).
+fn check_endpoint<const D: usize>(g: &Grid<D>, name: &str, u: &[f64; D], delta: f64) -> Result<()> {
+    let world = g.to_world(u);
+    if delta > 0.0 {
+        let d = point_clearance(g, u, delta).0;
+        if d < delta {
+            return Err(invalid(format!(
+                "{name} {world:?} is blocked: its clearance {:.6} m is below the margin {:.6} m",
+                d * g.resolution(),
+                delta * g.resolution()
+            )));
+        }
+    } else if !point_valid_zero(g, u) {
+        return Err(invalid(format!(
+            "{name} {world:?} is blocked (inside or pinched between occupied cells)"
+        )));
+    }
+    Ok(())
+}
+
+/// Lattice nodes an endpoint connects to: itself when it is a lattice node,
+/// else the valid lattice points of its cell in certified sight of it.
+fn endpoint_nodes<const D: usize>(
+    g: &Grid<D>,
+    lat: &Lattice<D>,
+    u: &[f64; D],
+    delta: f64,
+    stats: &mut Stats,
+) -> Vec<u32> {
+    if let Some(id) = lat.id_of_point(u) {
+        if lat.is_valid(id) {
+            return vec![id];
+        }
+    }
+    let cell = g.cell_containing(u);
+    let mut out = Vec::new();
+    for k in 0..3usize.pow(D as u32) {
+        let mut p = [0.0; D];
+        let mut kk = k;
+        for a in 0..D {
+            p[a] = cell[a] as f64 + 0.5 * (kk % 3) as f64;
+            kk /= 3;
+        }
+        let id = lat.id_of_point(&p).expect("cell lattice point");
+        if lat.is_valid(id) {
+            stats.los_checks += 1;
+            if line_of_sight(g, u, &p, delta) {
+                out.push(id);
+            }
+        }
+    }
+    out
+}
+
+/// String pulling: drops waypoint i when its neighbours see each other and
+/// the cost (length, clearance penalty, turns) does not increase.
+fn pull<const D: usize>(
+    g: &Grid<D>,
+    cost: &Cost<'_, D>,
+    delta: f64,
+    mut path: Vec<[f64; D]>,
+    stats: &mut Stats,
+) -> Vec<[f64; D]> {
+    let w = cost.w;
+    let turn = |p: &[[f64; D]], i: usize| -> f64 {
+        if w.gamma > 0.0 && i >= 1 && i + 1 < p.len() {
+            w.gamma * Cost::<D>::kappa(&p[i - 1], &p[i], &p[i + 1])
+        } else {
+            0.0
+        }
+    };
+    let seg = |a: &[f64; D], b: &[f64; D]| cost.edge(None, a, b);
+    for _pass in 0..8 {
+        let mut changed = false;
+        let mut i = 1;
+        while i + 1 < path.len() {
+            let old = seg(&path[i - 1], &path[i])
+                + seg(&path[i], &path[i + 1])
+                + turn(&path, i - 1)
+                + turn(&path, i)
+                + turn(&path, i + 1);
+            let mut cand: Vec<[f64; D]> = Vec::with_capacity(4);
+            if i >= 2 {
+                cand.push(path[i - 2]);
+            }
+            cand.push(path[i - 1]);
+            cand.push(path[i + 1]);
+            if i + 2 < path.len() {
+                cand.push(path[i + 2]);
+            }
+            let off = if i >= 2 { 1 } else { 0 };
+            let mut new = seg(&path[i - 1], &path[i + 1]);
+            new += turn(&cand, off);
+            new += turn(&cand, off + 1);
+            if new <= old + 1e-12 * (1.0 + old) && {
+                stats.los_checks += 1;
+                line_of_sight(g, &path[i - 1], &path[i + 1], delta)
+            } {
+                path.remove(i);
+                changed = true;
+            } else {
+                i += 1;
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    path
+}
+
+/// Number of final segments failing the certified check.
+fn certify<const D: usize>(g: &Grid<D>, path: &[[f64; D]], delta: f64, stats: &mut Stats) -> u64 {
+    path.windows(2)
+        .filter(|w| {
+            stats.los_checks += 1;
+            !line_of_sight(g, &w[0], &w[1], delta)
+        })
+        .count() as u64
+}
+
+/// HEVC from `q.start` to `q.goal` (cell units) on `g`, with the lattice
+/// `lat` built for `q.delta`. See the module docs.
+pub fn hevc<const D: usize>(
+    g: &Grid<D>,
+    lat: &Lattice<D>,
+    q: &Query<D>,
+    w: &Weights,
+    ws: &mut Workspace,
+) -> Result<Plan<D>> {
+    hevc_report(g, lat, q, w, ws).map(|(p, _)| p)
+}
+
+/// [`hevc`] with its [`Report`].
+pub fn hevc_report<const D: usize>(
+    g: &Grid<D>,
+    lat: &Lattice<D>,
+    q: &Query<D>,
+    w: &Weights,
+    _ws: &mut Workspace,
+) -> Result<(Plan<D>, Report)> {
+    validate(g, q)?;
+    w.validate()?;
+    if let Some(e) = &lat.error {
+        return Err(invalid(e.clone()));
+    }
+    if lat.grid_shape != g.shape() || lat.grid_occupied != g.n_occupied() {
+        return Err(invalid("the HEVC lattice was built for a different grid"));
+    }
+    if lat.delta.to_bits() != q.delta.to_bits() && lat.delta != q.delta {
+        return Err(invalid(format!(
+            "the HEVC lattice was built for clearance {} m, the query asks for {} m",
+            lat.delta * g.resolution(),
+            q.delta * g.resolution()
+        )));
+    }
+    let budget = Budget::new(q.limits);
+    let delta = q.delta;
+    check_endpoint(g, "start", &q.start, delta)?;
+    check_endpoint(g, "goal", &q.goal, delta)?;
+    let mut stats = Stats::default();
+    let mut report = Report::default();
+    let finish = |path: Vec<[f64; D]>, mut stats: Stats, report: Report| {
+        stats.runtime_s = budget.elapsed();
+        Ok((Plan { path, stats }, report))
+    };
+    stats.los_checks += 1;
+    if q.start == q.goal || line_of_sight(g, &q.start, &q.goal, delta) {
+        return finish(vec![q.start, q.goal], stats, report);
+    }
+    let seeds = endpoint_nodes(g, lat, &q.start, delta, &mut stats);
+    let targets = Targets {
+        ids: endpoint_nodes(g, lat, &q.goal, delta, &mut stats),
+    };
+    let cost = Cost {
+        lat,
+        w: *w,
+        top: delta + w.band,
+    };
+    let ctx = Ctx {
+        g,
+        lat,
+        cost,
+        delta,
+        start: q.start,
+        goal: q.goal,
+        seeds,
+        targets,
+        term_radius: TERM_RADIUS,
+    };
+    let r = rules::<D>();
+    let mut cnt = Counters::default();
+    let found = SCRATCH.with(|cell| -> Result<Option<Vec<[f64; D]>>> {
+        let mut guard = cell.borrow_mut();
+        let sc = &mut *guard;
+        let mut memo = std::mem::take(&mut sc.memo);
+        let res = if D == 2 {
+            let mut e = Jps2::new(lat, r, &mut memo, &ctx.targets);
+            ctx.run(&mut e, sc, &budget, &mut stats, &mut cnt)
+        } else {
+            let mut e = JpsN::new(lat, r, &mut memo, &ctx.targets);
+            ctx.run(&mut e, sc, &budget, &mut stats, &mut cnt)
+        };
+        sc.memo = memo;
+        res
+    })?;
+    report.reopened = cnt.reopened;
+    report.dir_reexpansions = cnt.dir_reexpansions;
+    let mut path = None;
+    if let Some(p) = found {
+        report.raw_waypoints = p.len();
+        let p = pull(g, &ctx.cost, delta, p, &mut stats);
+        let bad = certify(g, &p, delta, &mut stats);
+        report.certify_failures = bad;
+        if bad == 0 {
+            path = Some(p);
+        }
+    }
+    // The jump search is complete at Δ = 0 (module docs): the fallback runs
+    // there only when a final segment failed its check.
+    if path.is_none() && (delta > 0.0 || report.certify_failures > 0) {
+        // Complete fallback (strict when the fast path failed its check).
+        report.fallback = true;
+        let strict = report.certify_failures > 0;
+        let p = SCRATCH.with(|cell| -> Result<Option<Vec<[f64; D]>>> {
+            let mut guard = cell.borrow_mut();
+            let sc = &mut *guard;
+            let mut e = Full::new(g, lat, r, delta, strict);
+            let res = ctx.run(&mut e, sc, &budget, &mut stats, &mut cnt);
+            stats.los_checks += e.los_checks;
+            res
+        })?;
+        if let Some(p) = p {
+            report.raw_waypoints = p.len();
+            let p = pull(g, &ctx.cost, delta, p, &mut stats);
+            let bad = certify(g, &p, delta, &mut stats);
+            if bad == 0 {
+                path = Some(p);
+            } else {
+                report.certify_failures += bad;
+            }
+        }
+    }
+    match path {
+        Some(p) => finish(p, stats, report),
+        None if report.certify_failures > 0 => Err(Error::NoPath(format!(
+            "no certified path from {:?} to {:?} found (internal: {} segments failed the final check)",
+            g.to_world(&q.start),
+            g.to_world(&q.goal),
+            report.certify_failures
+        ))),
+        None => Err(Error::NoPath(format!(
+            "goal {:?} is not reachable from start {:?} with clearance {} m ({} nodes expanded)",
+            g.to_world(&q.goal),
+            g.to_world(&q.start),
+            delta * g.resolution(),
+            stats.expanded
+        ))),
+    }
+}
+
+/// Sum of absolute turn angles (radians) along a polyline.
+pub fn turn_total<const D: usize>(path: &[[f64; D]]) -> f64 {
+    path.windows(3)
+        .map(|w| {
+            let k = Cost::<D>::kappa(&w[0], &w[1], &w[2]);
+            if dist(&w[0], &w[1]) == 0.0 || dist(&w[1], &w[2]) == 0.0 {
+                0.0
+            } else {
+                (1.0 - k).clamp(-1.0, 1.0).acos()
+            }
+        })
+        .sum()
+}

@@ -135,7 +135,8 @@ pub struct Workspace {
     pub heap: heap::OpenList,
     /// The indexed open list (decrease-key) and its node positions.
     pub iheap: heap::IndexedHeap,
-    /// Heap position per node, valid for nodes reached in this query.
+    /// Heap position per node for `iheap`. Not reset per query: a search
+    /// using `iheap` sets `pos[k] = NOT_IN_HEAP` when it first reaches `k`.
     pub pos: Vec<u32>,
     /// The monotone open list of A*.
     pub radix: heap::RadixHeap,
@@ -197,7 +198,6 @@ impl Workspace {
         let r = &mut self.nodes[k];
         if r.tag >> 1 != self.gen {
             r.tag = self.gen << 1;
-            self.pos[k] = heap::NOT_IN_HEAP;
         }
         r.g = g;
         r.parent = parent as u32;

@@ -212,13 +212,21 @@ impl<'a, const D: usize> Jps2<'a, D> {
     /// in direction `dir`: the first stop at or after `p0`, `Some` if it is a
     /// valid node (a jump point) and `None` if it is an invalid node.
     #[inline(always)]
-    fn scan(main: &[u64], s1: &[u64], s2: &[u64], p0: usize, dir: i32, cap: Option<usize>) -> Option<usize> {
+    fn scan(
+        main: &[u64],
+        s1: &[u64],
+        s2: &[u64],
+        p0: usize,
+        dir: i32,
+        cap: Option<usize>,
+    ) -> Option<usize> {
         if dir > 0 {
             let mut p = p0;
             loop {
                 let pos = p + OFF;
                 let mv = win(main, pos);
-                let forced = (win(s1, pos) & !win(s1, pos - 1)) | (win(s2, pos) & !win(s2, pos - 1));
+                let forced =
+                    (win(s1, pos) & !win(s1, pos - 1)) | (win(s2, pos) & !win(s2, pos - 1));
                 let mut stop = !mv | forced;
                 if let Some(c) = cap {
                     if c >= p && c < p + 64 {
@@ -241,7 +249,8 @@ impl<'a, const D: usize> Jps2<'a, D> {
                 // bit 63 of the window is position p
                 let pos = p + OFF - 63;
                 let mv = win(main, pos);
-                let forced = (win(s1, pos) & !win(s1, pos + 1)) | (win(s2, pos) & !win(s2, pos + 1));
+                let forced =
+                    (win(s1, pos) & !win(s1, pos + 1)) | (win(s2, pos) & !win(s2, pos + 1));
                 let mut stop = !mv | forced;
                 if let Some(c) = cap {
                     if c <= p && c + 64 > p {
@@ -294,13 +303,21 @@ impl<'a, const D: usize> Jps2<'a, D> {
     /// Straight jump along axis 1 on row `a`, first node `b0`.
     #[inline]
     fn scan_b(&self, a: usize, b0: usize, dir: i32) -> Option<usize> {
-        let cap = if self.tc.is_empty() { None } else { self.cap_row(a, b0, dir) };
+        let cap = if self.tc.is_empty() {
+            None
+        } else {
+            self.cap_row(a, b0, dir)
+        };
         Self::scan(self.row(a), self.row(a - 1), self.row(a + 1), b0, dir, cap)
     }
     /// Straight jump along axis 0 on column `b`, first node `a0`.
     #[inline]
     fn scan_a(&self, b: usize, a0: usize, dir: i32) -> Option<usize> {
-        let cap = if self.tc.is_empty() { None } else { self.cap_col(b, a0, dir) };
+        let cap = if self.tc.is_empty() {
+            None
+        } else {
+            self.cap_col(b, a0, dir)
+        };
         Self::scan(self.col(b), self.col(b - 1), self.col(b + 1), a0, dir, cap)
     }
 }
@@ -348,12 +365,8 @@ impl<const D: usize> Expand for Jps2<'_, D> {
             if !self.tc.is_empty() && self.targets.contains(idn) {
                 return Some(idn);
             }
-            if self
-                .scan_a(b, (a as i64 + da) as usize, o[0])
-                .is_some()
-                || self
-                    .scan_b(a, (b as i64 + db) as usize, o[1])
-                    .is_some()
+            if self.scan_a(b, (a as i64 + da) as usize, o[0]).is_some()
+                || self.scan_b(a, (b as i64 + db) as usize, o[1]).is_some()
             {
                 return Some(idn);
             }

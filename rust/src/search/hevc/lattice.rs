@@ -119,7 +119,11 @@ fn envelope(f: &[u32], out: &mut [u32], v: &mut [usize], z: &mut [f64]) {
         let r = v[j];
         let dp = p as i64 - r as i64;
         let val = f[r] as i64 + dp * dp;
-        *o = if val >= SAT as i64 { u32::MAX } else { val as u32 };
+        *o = if val >= SAT as i64 {
+            u32::MAX
+        } else {
+            val as u32
+        };
     }
 }
 
@@ -382,7 +386,9 @@ impl<const D: usize> Lattice<D> {
     pub(super) fn nearest_id(&self, u: &[f64; D]) -> u32 {
         let mut id = 0usize;
         for a in 0..D {
-            let c = (u[a] * 2.0).round().clamp(0.0, (2 * self.grid_shape[a]) as f64);
+            let c = (u[a] * 2.0)
+                .round()
+                .clamp(0.0, (2 * self.grid_shape[a]) as f64);
             id += (c as usize + 1) * self.pstrides[a];
         }
         id as u32
@@ -415,55 +421,57 @@ fn seeds<const D: usize>(g: &Grid<D>, pshape: [usize; D], pstrides: [usize; D]) 
     let plen: usize = pshape.iter().product();
     let gs = g.shape();
     let mut out = vec![SAT; plen];
-    out.par_chunks_mut(4096).enumerate().for_each(|(ci, chunk)| {
-        for (k, o) in chunk.iter_mut().enumerate() {
-            let mut id = ci * 4096 + k;
-            let mut c = [0i64; D];
-            let mut edge = false;
-            for a in 0..D {
-                let x = id / pstrides[a];
-                id -= x * pstrides[a];
-                c[a] = x as i64 - 1;
-                if c[a] <= 0 || c[a] >= 2 * gs[a] as i64 {
-                    edge = true;
-                }
-            }
-            if edge {
-                *o = 0;
-                continue;
-            }
-            // cells touching the point: even coordinate -> two cells, odd -> one
-            let mut lo = [0i64; D];
-            let mut even = 0u32;
-            for a in 0..D {
-                if c[a] % 2 == 0 {
-                    lo[a] = c[a] / 2 - 1;
-                    even |= 1 << a;
-                } else {
-                    lo[a] = (c[a] - 1) / 2;
-                }
-            }
-            let mut hit = false;
-            for m in 0..(1u32 << D) {
-                if m & !even != 0 {
-                    continue;
-                }
-                let mut cell = lo;
+    out.par_chunks_mut(4096)
+        .enumerate()
+        .for_each(|(ci, chunk)| {
+            for (k, o) in chunk.iter_mut().enumerate() {
+                let mut id = ci * 4096 + k;
+                let mut c = [0i64; D];
+                let mut edge = false;
                 for a in 0..D {
-                    if m >> a & 1 == 1 {
-                        cell[a] += 1;
+                    let x = id / pstrides[a];
+                    id -= x * pstrides[a];
+                    c[a] = x as i64 - 1;
+                    if c[a] <= 0 || c[a] >= 2 * gs[a] as i64 {
+                        edge = true;
                     }
                 }
-                if g.blocked(cell) {
-                    hit = true;
-                    break;
+                if edge {
+                    *o = 0;
+                    continue;
+                }
+                // cells touching the point: even coordinate -> two cells, odd -> one
+                let mut lo = [0i64; D];
+                let mut even = 0u32;
+                for a in 0..D {
+                    if c[a] % 2 == 0 {
+                        lo[a] = c[a] / 2 - 1;
+                        even |= 1 << a;
+                    } else {
+                        lo[a] = (c[a] - 1) / 2;
+                    }
+                }
+                let mut hit = false;
+                for m in 0..(1u32 << D) {
+                    if m & !even != 0 {
+                        continue;
+                    }
+                    let mut cell = lo;
+                    for a in 0..D {
+                        if m >> a & 1 == 1 {
+                            cell[a] += 1;
+                        }
+                    }
+                    if g.blocked(cell) {
+                        hit = true;
+                        break;
+                    }
+                }
+                if hit {
+                    *o = 0;
                 }
             }
-            if hit {
-                *o = 0;
-            }
-        }
-    });
+        });
     out
 }
 
@@ -553,9 +561,16 @@ fn validity<const D: usize>(
 
 /// "Node and all 26 neighbours valid" bits (3D), by a separable 3-wide
 /// erosion over bytes.
-fn interior_bits<const D: usize>(valid: &[u64], pshape: [usize; D], pstrides: [usize; D]) -> Vec<u64> {
+fn interior_bits<const D: usize>(
+    valid: &[u64],
+    pshape: [usize; D],
+    pstrides: [usize; D],
+) -> Vec<u64> {
     let plen: usize = pshape.iter().product();
-    let mut cur: Vec<u8> = (0..plen).into_par_iter().map(|i| bit(valid, i) as u8).collect();
+    let mut cur: Vec<u8> = (0..plen)
+        .into_par_iter()
+        .map(|i| bit(valid, i) as u8)
+        .collect();
     let mut nxt = vec![0u8; plen];
     for a in 0..D {
         let s = pstrides[a];

@@ -210,7 +210,8 @@ impl<const D: usize> Rules<D> {
                     m1[a] = oy[a] - p[a];
                     m2[a] = nn[a] - oy[a];
                 }
-                if !m1.iter().all(|x| (-1..=1).contains(x)) || !m2.iter().all(|x| (-1..=1).contains(x))
+                if !m1.iter().all(|x| (-1..=1).contains(x))
+                    || !m2.iter().all(|x| (-1..=1).contains(x))
                 {
                     continue;
                 }

@@ -1,0 +1,515 @@
+//! The HEVC search loop: best-first search over jump points with
+//! Theta*-style any-angle parents and the multi-objective cost, plus the
+//! scratch memory it reuses across queries.
+
+use super::jump::{Expand, Targets};
+use super::lattice::Lattice;
+use super::rules::{Memo, ALL};
+use super::Weights;
+use crate::error::Result;
+use crate::grid::Grid;
+use crate::los::line_of_sight;
+use crate::search::heap::{key, node_of, IndexedHeap, NOT_IN_HEAP};
+use crate::search::{dist, Budget, Stats};
+
+/// Slot of the start point.
+pub(super) const START: u32 = 0;
+/// Slot of the goal point.
+pub(super) const GOAL: u32 = 1;
+const NONE: u32 = u32::MAX;
+
+/// One search record (a jump point, or the start/goal point).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Rec {
+    pub node: u32,
+    pub parent: u32,
+    pub g: f64,
+    /// Arrival directions seen (bit per neighbourhood index, or `ALL`).
+    pub dirs: u32,
+    /// Arrival directions already expanded.
+    pub done: u32,
+}
+
+/// Node id → slot map: dense with generation tags for moderate lattices, a
+/// hash table for huge (3D) ones.
+#[derive(Debug)]
+enum SlotMap {
+    Dense {
+        tag: Vec<u32>,
+        slot: Vec<u32>,
+        gen: u32,
+    },
+    Hash {
+        keys: Vec<u32>,
+        vals: Vec<u32>,
+        used: usize,
+    },
+}
+
+/// Lattices up to this many padded nodes use the dense slot map.
+const DENSE_MAX: usize = 1 << 23;
+
+/// Reusable per-thread search memory.
+#[derive(Debug)]
+pub(super) struct Scratch {
+    map: SlotMap,
+    pub recs: Vec<Rec>,
+    pos: Vec<u32>,
+    heap: IndexedHeap,
+    pub memo: Memo,
+}
+
+impl Default for Scratch {
+    fn default() -> Self {
+        Self {
+            map: SlotMap::Dense {
+                tag: Vec::new(),
+                slot: Vec::new(),
+                gen: 0,
+            },
+            recs: Vec::new(),
+            pos: Vec::new(),
+            heap: IndexedHeap::default(),
+            memo: Memo::default(),
+        }
+    }
+}
+
+#[inline]
+fn hash(k: u32) -> usize {
+    (k.wrapping_mul(0x9E37_79B9) ^ (k >> 16)) as usize
+}
+
+impl Scratch {
+    /// Starts a new query over a lattice of `plen` padded nodes.
+    pub fn reset(&mut self, plen: usize) {
+        self.recs.clear();
+        self.pos.clear();
+        self.heap.clear();
+        let want_dense = plen <= DENSE_MAX;
+        match (&mut self.map, want_dense) {
+            (SlotMap::Dense { tag, slot, gen }, true) => {
+                if tag.len() < plen {
+                    tag.resize(plen, 0);
+                    slot.resize(plen, 0);
+                }
+                *gen = gen.wrapping_add(1);
+                if *gen == 0 {
+                    tag.iter_mut().for_each(|t| *t = 0);
+                    *gen = 1;
+                }
+            }
+            (SlotMap::Hash { keys, used, .. }, false) => {
+                if *used > 0 {
+                    keys.iter_mut().for_each(|k| *k = NONE);
+                    *used = 0;
+                }
+            }
+            (m, true) => {
+                *m = SlotMap::Dense {
+                    tag: vec![0; plen],
+                    slot: vec![0; plen],
+                    gen: 1,
+                }
+            }
+            (m, false) => {
+                *m = SlotMap::Hash {
+                    keys: vec![NONE; 1 << 16],
+                    vals: vec![0; 1 << 16],
+                    used: 0,
+                }
+            }
+        }
+    }
+
+    fn push_rec(&mut self, node: u32) -> u32 {
+        let s = self.recs.len() as u32;
+        self.recs.push(Rec {
+            node,
+            parent: NONE,
+            g: f64::INFINITY,
+            dirs: 0,
+            done: 0,
+        });
+        self.pos.push(NOT_IN_HEAP);
+        s
+    }
+
+    /// The slot of lattice node `node`, created (unreached) if new.
+    #[inline]
+    pub fn slot(&mut self, node: u32) -> u32 {
+        let next = self.recs.len() as u32;
+        let (s, new) = match &mut self.map {
+            SlotMap::Dense { tag, slot, gen } => {
+                let i = node as usize;
+                if tag[i] == *gen {
+                    (slot[i], false)
+                } else {
+                    tag[i] = *gen;
+                    slot[i] = next;
+                    (next, true)
+                }
+            }
+            SlotMap::Hash { keys, vals, used } => {
+                if (*used + 1) * 2 > keys.len() {
+                    let cap = keys.len() * 2;
+                    let mut nk = vec![NONE; cap];
+                    let mut nv = vec![0u32; cap];
+                    for (k, v) in keys.iter().zip(vals.iter()) {
+                        if *k != NONE {
+                            let mut h = hash(*k) & (cap - 1);
+                            while nk[h] != NONE {
+                                h = (h + 1) & (cap - 1);
+                            }
+                            nk[h] = *k;
+                            nv[h] = *v;
+                        }
+                    }
+                    *keys = nk;
+                    *vals = nv;
+                }
+                let mask = keys.len() - 1;
+                let mut h = hash(node) & mask;
+                loop {
+                    if keys[h] == node {
+                        break (vals[h], false);
+                    }
+                    if keys[h] == NONE {
+                        keys[h] = node;
+                        vals[h] = next;
+                        *used += 1;
+                        break (next, true);
+                    }
+                    h = (h + 1) & mask;
+                }
+            }
+        };
+        if new {
+            self.push_rec(node);
+        }
+        s
+    }
+}
+
+/// The multi-objective cost (module docs of `hevc`).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Cost<'a, const D: usize> {
+    pub lat: &'a Lattice<D>,
+    pub w: Weights,
+    /// Top of the soft band, Δ + band.
+    pub top: f64,
+}
+
+impl<const D: usize> Cost<'_, D> {
+    /// Soft-band shortfall at a lattice node.
+    #[inline]
+    pub fn node_pen(&self, id: u32) -> f64 {
+        (self.top - self.lat.dval(id)).max(0.0)
+    }
+
+    /// ∫ max(0, Δ + band − D) ds along `a → b`: samples every ≤ ½ cell, D
+    /// taken at the nearest lattice node (exact there); stretches whose
+    /// 1-Lipschitz lower bound clears the band are skipped.
+    pub fn seg_pen(&self, a: &[f64; D], b: &[f64; D]) -> f64 {
+        let len = dist(a, b);
+        if len == 0.0 || self.w.band <= 0.0 {
+            return 0.0;
+        }
+        let n = (len / 0.5).ceil().max(1.0) as usize;
+        let s = len / n as f64;
+        let mut acc = 0.0;
+        let mut k = 0usize;
+        while k < n {
+            let t = (k as f64 + 0.5) / n as f64;
+            let mut x = [0.0; D];
+            for i in 0..D {
+                x[i] = a[i] + t * (b[i] - a[i]);
+            }
+            let id = self.lat.nearest_id(&x);
+            let dn = self.lat.dval(id);
+            let sf = self.top - dn;
+            if sf > 0.0 {
+                acc += sf * s;
+                k += 1;
+            } else {
+                let free = dn - dist(&x, &self.lat.point(id)) - self.top;
+                k += if free > s { (free / s) as usize } else { 1 };
+            }
+        }
+        acc
+    }
+
+    /// κ = 1 − cos(turn) at `a` between `prev → a` and `a → b`.
+    #[inline]
+    pub fn kappa(prev: &[f64; D], a: &[f64; D], b: &[f64; D]) -> f64 {
+        let (mut uv, mut uu, mut vv) = (0.0, 0.0, 0.0);
+        for i in 0..D {
+            let u = a[i] - prev[i];
+            let v = b[i] - a[i];
+            uv += u * v;
+            uu += u * u;
+            vv += v * v;
+        }
+        if uu < 1e-24 || vv < 1e-24 {
+            return 0.0;
+        }
+        (1.0 - uv / (uu * vv).sqrt()).clamp(0.0, 2.0)
+    }
+
+    /// Cost of the edge `a → b` entered from `prev`.
+    #[inline]
+    pub fn edge(&self, prev: Option<&[f64; D]>, a: &[f64; D], b: &[f64; D]) -> f64 {
+        let mut c = self.w.alpha * dist(a, b);
+        if self.w.beta > 0.0 {
+            c += self.w.beta * self.seg_pen(a, b);
+        }
+        if self.w.gamma > 0.0 {
+            if let Some(p) = prev {
+                c += self.w.gamma * Self::kappa(p, a, b);
+            }
+        }
+        c
+    }
+}
+
+/// Everything one search needs.
+pub(super) struct Ctx<'a, const D: usize> {
+    pub g: &'a Grid<D>,
+    pub lat: &'a Lattice<D>,
+    pub cost: Cost<'a, D>,
+    pub delta: f64,
+    pub start: [f64; D],
+    pub goal: [f64; D],
+    /// Lattice nodes in certified sight of the start.
+    pub seeds: Vec<u32>,
+    /// Lattice nodes in certified sight of the goal.
+    pub targets: Targets,
+    /// Δ-offset termination: expanded nodes this close to the goal try to
+    /// connect to it directly.
+    pub term_radius: f64,
+}
+
+/// Search counters beyond [`Stats`].
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct Counters {
+    pub reopened: u64,
+    pub dir_reexpansions: u64,
+}
+
+impl<const D: usize> Ctx<'_, D> {
+    #[inline]
+    fn pt(&self, sc: &Scratch, s: u32) -> [f64; D] {
+        match s {
+            START => self.start,
+            GOAL => self.goal,
+            _ => self.lat.point(sc.recs[s as usize].node),
+        }
+    }
+
+    #[inline]
+    fn prev_pt(&self, sc: &Scratch, s: u32) -> Option<[f64; D]> {
+        if s == START {
+            None
+        } else {
+            Some(self.pt(sc, sc.recs[s as usize].parent))
+        }
+    }
+
+    #[inline]
+    fn priority(&self, id: u32, g: f64, p: &[f64; D]) -> (f64, f64) {
+        let h = self.cost.w.alpha * dist(p, &self.goal);
+        let mut f = g + h;
+        if self.cost.w.lam > 0.0 {
+            f += self.cost.w.lam * self.cost.node_pen(id);
+        }
+        (f, h)
+    }
+
+    fn push(&self, sc: &mut Scratch, s: u32) {
+        let r = sc.recs[s as usize];
+        let p = self.pt(sc, s);
+        let (f, h) = if s == GOAL {
+            (r.g, 0.0)
+        } else {
+            self.priority(r.node, r.g, &p)
+        };
+        sc.heap.push_or_decrease(key(f.max(0.0), h, s), &mut sc.pos);
+    }
+
+    /// Offers the goal point to slot `u`: through `parent(u)` when it sees
+    /// the goal (Theta* path 2), else through `u` (`known`: `u` is a target).
+    fn relax_goal(&self, sc: &mut Scratch, stats: &mut Stats, u: u32, known: bool) {
+        let ru = sc.recs[u as usize];
+        if u != START {
+            let par = ru.parent;
+            let ppar = self.pt(sc, par);
+            let c2 = sc.recs[par as usize].g
+                + self
+                    .cost
+                    .edge(self.prev_pt(sc, par).as_ref(), &ppar, &self.goal);
+            if c2 < sc.recs[GOAL as usize].g {
+                stats.los_checks += 1;
+                if line_of_sight(self.g, &ppar, &self.goal, self.delta) {
+                    let gr = &mut sc.recs[GOAL as usize];
+                    gr.g = c2;
+                    gr.parent = par;
+                    self.push(sc, GOAL);
+                    return;
+                }
+            }
+        }
+        let pu = self.pt(sc, u);
+        let c1 = ru.g
+            + self
+                .cost
+                .edge(self.prev_pt(sc, u).as_ref(), &pu, &self.goal);
+        if c1 < sc.recs[GOAL as usize].g && {
+            known || {
+                stats.los_checks += 1;
+                line_of_sight(self.g, &pu, &self.goal, self.delta)
+            }
+        } {
+            let gr = &mut sc.recs[GOAL as usize];
+            gr.g = c1;
+            gr.parent = u;
+            self.push(sc, GOAL);
+        }
+    }
+
+    /// Jump point `j` reached from slot `u` by a jump in direction `m`.
+    fn generate(
+        &self,
+        sc: &mut Scratch,
+        stats: &mut Stats,
+        cnt: &mut Counters,
+        j: u32,
+        u: u32,
+        m: usize,
+    ) {
+        let slot = sc.slot(j);
+        let pj = self.lat.point(j);
+        let ru = sc.recs[u as usize];
+        let pu = self.pt(sc, u);
+        let c1 = ru.g + self.cost.edge(self.prev_pt(sc, u).as_ref(), &pu, &pj);
+        let mut best = (c1, u);
+        let gj = sc.recs[slot as usize].g;
+        if u != START {
+            let par = ru.parent;
+            let ppar = self.pt(sc, par);
+            let c2 = sc.recs[par as usize].g
+                + self.cost.edge(self.prev_pt(sc, par).as_ref(), &ppar, &pj);
+            if c2 < best.0 && c2 < gj {
+                stats.los_checks += 1;
+                if line_of_sight(self.g, &ppar, &pj, self.delta) {
+                    best = (c2, par);
+                }
+            }
+        }
+        let bitm = 1u32 << m;
+        let rec = &mut sc.recs[slot as usize];
+        if best.0 < gj - 1e-12 * (1.0 + best.0) {
+            rec.g = best.0;
+            rec.parent = best.1;
+            rec.dirs |= bitm;
+            if rec.done != 0 {
+                rec.done = 0;
+                cnt.reopened += 1;
+            }
+            self.push(sc, slot);
+            if self.targets.contains(j) {
+                self.relax_goal(sc, stats, slot, true);
+            }
+        } else if rec.dirs & bitm == 0 {
+            rec.dirs |= bitm;
+            if rec.done != 0 {
+                cnt.dir_reexpansions += 1;
+            }
+            if sc.pos[slot as usize] == NOT_IN_HEAP {
+                self.push(sc, slot);
+            }
+        }
+    }
+
+    /// Runs the search with successor generator `exp`. `Ok(None)` when the
+    /// open list empties without reaching the goal.
+    pub fn run<E: Expand>(
+        &self,
+        exp: &mut E,
+        sc: &mut Scratch,
+        budget: &Budget,
+        stats: &mut Stats,
+        cnt: &mut Counters,
+    ) -> Result<Option<Vec<[f64; D]>>> {
+        sc.reset(self.lat.plen);
+        sc.push_rec(NONE); // START
+        sc.recs[START as usize].g = 0.0;
+        sc.recs[START as usize].parent = START;
+        sc.push_rec(NONE); // GOAL
+        for &s in &self.seeds {
+            let slot = sc.slot(s);
+            let p = self.lat.point(s);
+            let c = self.cost.edge(None, &self.start, &p);
+            let r = &mut sc.recs[slot as usize];
+            r.dirs |= ALL;
+            if c < r.g {
+                r.g = c;
+                r.parent = START;
+            }
+            self.push(sc, slot);
+            if self.targets.contains(s) {
+                self.relax_goal(sc, stats, slot, true);
+            }
+        }
+        stats.generated += self.seeds.len() as u64;
+        while let Some(top) = sc.heap.pop(&mut sc.pos) {
+            let u = node_of(top);
+            if u == GOAL {
+                return Ok(Some(self.reconstruct(sc)));
+            }
+            budget.check(stats.expanded)?;
+            stats.expanded += 1;
+            let r = sc.recs[u as usize];
+            let pending = r.dirs & !r.done;
+            sc.recs[u as usize].done |= pending;
+            if pending == 0 {
+                continue;
+            }
+            let x = r.node;
+            if self.term_radius > 0.0
+                && dist(&self.lat.point(x), &self.goal) <= self.term_radius
+                && !self.targets.contains(x)
+            {
+                self.relax_goal(sc, stats, u, false);
+            }
+            let pat = exp.pattern(x);
+            let mut sm = exp.succ(pat, pending);
+            while sm != 0 {
+                let m = sm.trailing_zeros() as usize;
+                sm &= sm - 1;
+                if let Some(j) = exp.jump(x, m) {
+                    stats.generated += 1;
+                    self.generate(sc, stats, cnt, j, u, m);
+                }
+            }
+        }
+        Ok(None)
+    }
+
+    fn reconstruct(&self, sc: &Scratch) -> Vec<[f64; D]> {
+        let mut pts = vec![self.goal];
+        let mut s = sc.recs[GOAL as usize].parent;
+        let mut guard = sc.recs.len() + 2;
+        while s != START && guard > 0 {
+            pts.push(self.pt(sc, s));
+            s = sc.recs[s as usize].parent;
+            guard -= 1;
+        }
+        pts.push(self.start);
+        pts.reverse();
+        pts.dedup();
+        if pts.len() == 1 {
+            pts.push(self.goal);
+        }
+        pts
+    }
+}
