@@ -163,6 +163,8 @@ fn main() {
         let mut fallbacks = 0usize;
         let mut reopened = 0u64;
         let mut nq = 0usize;
+        // per length class: (hevc time, astar time) pairs
+        let mut by_len: Vec<Vec<(f64, f64, f64, f64)>> = vec![Vec::new(); 5];
         let mut worst_list: Vec<(f64, String, Scenario)> = Vec::new();
         for mp in &maps {
             let g: Grid<2> = parse_map(&std::fs::read_to_string(mp).unwrap(), 1.0).unwrap();
@@ -246,6 +248,19 @@ fn main() {
                 }
                 let hi = names.iter().position(|n| n == "hevc").unwrap();
                 let hl = res[hi].as_ref().unwrap().0.length();
+                let cls = match s.optimal {
+                    x if x < 16.0 => 0,
+                    x if x < 64.0 => 1,
+                    x if x < 256.0 => 2,
+                    x if x < 512.0 => 3,
+                    _ => 4,
+                };
+                by_len[cls].push((
+                    res[hi].as_ref().unwrap().0.stats.runtime_s,
+                    res[0].as_ref().unwrap().0.stats.runtime_s,
+                    res[hi].as_ref().unwrap().0.stats.expanded as f64,
+                    res[0].as_ref().unwrap().0.stats.expanded as f64,
+                ));
                 if delta == 0.0 {
                     opt_ratio.push(hl / s.optimal);
                     if hl > s.optimal + 1e-6 {
@@ -315,6 +330,22 @@ fn main() {
             println!(
                 "  vs {:<14} expansions {:.3} {:.3} {:.3} | runtime {:.3} {:.3} {:.3} | length {:.4} {:.4} {:.4}",
                 a.name, e.0, e.1, e.2, t.0, t.1, t.2, l.0, l.1, l.2
+            );
+        }
+        for (c, v) in by_len.iter().enumerate() {
+            if v.is_empty() {
+                continue;
+            }
+            let r: Vec<f64> = v.iter().map(|x| x.0 / x.1).collect();
+            println!(
+                "  length class {c} (<16,<64,<256,<512,>=512): n {}, hevc ms {:.4}, astar ms {:.4}, time ratio mean {:.3} median {:.3}, exp {:.1} vs {:.1}",
+                v.len(),
+                mean(&v.iter().map(|x| x.0).collect::<Vec<_>>()) * 1e3,
+                mean(&v.iter().map(|x| x.1).collect::<Vec<_>>()) * 1e3,
+                mean(&r),
+                median(&r),
+                mean(&v.iter().map(|x| x.2).collect::<Vec<_>>()),
+                mean(&v.iter().map(|x| x.3).collect::<Vec<_>>()),
             );
         }
         if delta == 0.0 {

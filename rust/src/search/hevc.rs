@@ -105,6 +105,7 @@ mod jump;
 mod lattice;
 mod rules;
 mod search;
+mod taut;
 #[cfg(test)]
 mod tests;
 
@@ -275,63 +276,6 @@ fn endpoint_nodes<const D: usize>(
     out
 }
 
-/// String pulling: drops waypoint i when its neighbours see each other and
-/// the cost (length, clearance penalty, turns) does not increase.
-fn pull<const D: usize>(
-    g: &Grid<D>,
-    cost: &Cost<'_, D>,
-    delta: f64,
-    mut path: Vec<[f64; D]>,
-    stats: &mut Stats,
-) -> Vec<[f64; D]> {
-    let w = cost.w;
-    let turn = |p: &[[f64; D]], i: usize| -> f64 {
-        if w.gamma > 0.0 && i >= 1 && i + 1 < p.len() {
-            w.gamma * Cost::<D>::kappa(&p[i - 1], &p[i], &p[i + 1])
-        } else {
-            0.0
-        }
-    };
-    let seg = |a: &[f64; D], b: &[f64; D]| cost.edge(None, a, b);
-    for _pass in 0..8 {
-        let mut changed = false;
-        let mut i = 1;
-        while i + 1 < path.len() {
-            let old = seg(&path[i - 1], &path[i])
-                + seg(&path[i], &path[i + 1])
-                + turn(&path, i - 1)
-                + turn(&path, i)
-                + turn(&path, i + 1);
-            let mut cand: Vec<[f64; D]> = Vec::with_capacity(4);
-            if i >= 2 {
-                cand.push(path[i - 2]);
-            }
-            cand.push(path[i - 1]);
-            cand.push(path[i + 1]);
-            if i + 2 < path.len() {
-                cand.push(path[i + 2]);
-            }
-            let off = if i >= 2 { 1 } else { 0 };
-            let mut new = seg(&path[i - 1], &path[i + 1]);
-            new += turn(&cand, off);
-            new += turn(&cand, off + 1);
-            if new <= old + 1e-12 * (1.0 + old) && {
-                stats.los_checks += 1;
-                line_of_sight(g, &path[i - 1], &path[i + 1], delta)
-            } {
-                path.remove(i);
-                changed = true;
-            } else {
-                i += 1;
-            }
-        }
-        if !changed {
-            break;
-        }
-    }
-    path
-}
-
 /// Number of final segments failing the certified check.
 fn certify<const D: usize>(g: &Grid<D>, path: &[[f64; D]], delta: f64, stats: &mut Stats) -> u64 {
     path.windows(2)
@@ -432,7 +376,7 @@ pub fn hevc_report<const D: usize>(
     let mut path = None;
     if let Some(p) = found {
         report.raw_waypoints = p.len();
-        let p = pull(g, &ctx.cost, delta, p, &mut stats);
+        let p = taut::refine(g, lat, &ctx.cost, delta, p, true, &mut stats);
         let bad = certify(g, &p, delta, &mut stats);
         report.certify_failures = bad;
         if bad == 0 {
@@ -455,7 +399,7 @@ pub fn hevc_report<const D: usize>(
         })?;
         if let Some(p) = p {
             report.raw_waypoints = p.len();
-            let p = pull(g, &ctx.cost, delta, p, &mut stats);
+            let p = taut::refine(g, lat, &ctx.cost, delta, p, true, &mut stats);
             let bad = certify(g, &p, delta, &mut stats);
             if bad == 0 {
                 path = Some(p);

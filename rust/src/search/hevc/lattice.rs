@@ -57,6 +57,13 @@ pub struct Lattice<const D: usize> {
     /// 2D: validity columns along axis 0 (the transpose of `rows`).
     pub(super) cols: Vec<u64>,
     pub(super) col_words: usize,
+    /// 2D: convex corners of the obstacle union (vertices with exactly one
+    /// blocked cell of four; outside counts as blocked), one column of bits
+    /// over y per x, `corner_words` words each.
+    pub(super) corners: Vec<u64>,
+    pub(super) corner_words: usize,
+    /// D (cells) per stored `4 D²` value.
+    pub(super) dtab: Vec<f32>,
     /// Set when the lattice could not be built (too large).
     pub(super) error: Option<String>,
     /// Seconds spent in `build`.
@@ -250,6 +257,9 @@ impl<const D: usize> Lattice<D> {
             row_words: 0,
             cols: Vec::new(),
             col_words: 0,
+            corners: Vec::new(),
+            corner_words: 0,
+            dtab: Vec::new(),
             error: None,
             build_s: 0.0,
         };
@@ -276,7 +286,9 @@ impl<const D: usize> Lattice<D> {
         }
         if D == 2 {
             lat.build_scan_bitsets();
+            lat.build_corners(g);
         }
+        lat.dtab = (0..=SAT as u32).map(|v| (v as f64 * 0.25).sqrt() as f32).collect();
         lat.build_s = t0.elapsed().as_secs_f64();
         lat
     }
@@ -332,6 +344,12 @@ impl<const D: usize> Lattice<D> {
     #[inline]
     pub(super) fn dval(&self, id: u32) -> f64 {
         (self.d4[id as usize] as f64 * 0.25).sqrt()
+    }
+
+    /// D at a padded node id from the lookup table (f32 accuracy).
+    #[inline]
+    pub(super) fn dval_fast(&self, id: u32) -> f32 {
+        self.dtab[self.d4[id as usize] as usize]
     }
 
     #[inline]
@@ -392,6 +410,50 @@ impl<const D: usize> Lattice<D> {
             id += (c as usize + 1) * self.pstrides[a];
         }
         id as u32
+    }
+
+    /// Whether integer vertex `(x, y)` is a convex obstacle corner (2D).
+    #[inline]
+    pub(super) fn is_corner(&self, x: usize, y: usize) -> bool {
+        bit(&self.corners[x * self.corner_words..], y)
+    }
+
+    /// Bits `y0..y0+64` of corner column `x` (2D).
+    #[inline]
+    pub(super) fn corner_window(&self, x: usize, y0: usize) -> u64 {
+        let v = &self.corners[x * self.corner_words..(x + 1) * self.corner_words];
+        let (w, s) = (y0 >> 6, y0 & 63);
+        if s == 0 {
+            v[w]
+        } else {
+            (v[w] >> s) | (v[w + 1] << (64 - s))
+        }
+    }
+
+    fn build_corners(&mut self, g: &Grid<D>) {
+        let (w, h) = (self.grid_shape[0], self.grid_shape[D - 1]);
+        self.corner_words = (h + 1).div_ceil(64) + 2;
+        let cw = self.corner_words;
+        let mut bits = vec![0u64; (w + 1) * cw];
+        bits.par_chunks_mut(cw).enumerate().for_each(|(x, col)| {
+            for y in 0..=h {
+                let mut nb = 0;
+                for cx in [x as i64 - 1, x as i64] {
+                    for cy in [y as i64 - 1, y as i64] {
+                        let mut c = [0i64; D];
+                        c[0] = cx;
+                        c[D - 1] = cy;
+                        if g.blocked(c) {
+                            nb += 1;
+                        }
+                    }
+                }
+                if nb == 1 {
+                    col[y >> 6] |= 1 << (y & 63);
+                }
+            }
+        });
+        self.corners = bits;
     }
 
     fn build_scan_bitsets(&mut self) {

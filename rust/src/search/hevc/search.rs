@@ -207,7 +207,7 @@ impl<const D: usize> Cost<'_, D> {
         (self.top - self.lat.dval(id)).max(0.0)
     }
 
-    /// ∫ max(0, Δ + band − D) ds along `a → b`: samples every ≤ ½ cell, D
+    /// ∫ max(0, Δ + band − D) ds along `a → b`: samples every ≤ 1 cell, D
     /// taken at the nearest lattice node (exact there); stretches whose
     /// 1-Lipschitz lower bound clears the band are skipped.
     pub fn seg_pen(&self, a: &[f64; D], b: &[f64; D]) -> f64 {
@@ -215,9 +215,12 @@ impl<const D: usize> Cost<'_, D> {
         if len == 0.0 || self.w.band <= 0.0 {
             return 0.0;
         }
-        let n = (len / 0.5).ceil().max(1.0) as usize;
+        let n = len.ceil().max(1.0) as usize;
         let s = len / n as f64;
-        let mut acc = 0.0;
+        let top = self.top as f32;
+        // |x − nearest lattice node| ≤ √D / 4
+        let slack = (D as f32).sqrt() * 0.25;
+        let mut acc = 0.0f32;
         let mut k = 0usize;
         while k < n {
             let t = (k as f64 + 0.5) / n as f64;
@@ -225,18 +228,17 @@ impl<const D: usize> Cost<'_, D> {
             for i in 0..D {
                 x[i] = a[i] + t * (b[i] - a[i]);
             }
-            let id = self.lat.nearest_id(&x);
-            let dn = self.lat.dval(id);
-            let sf = self.top - dn;
+            let dn = self.lat.dval_fast(self.lat.nearest_id(&x));
+            let sf = top - dn;
             if sf > 0.0 {
-                acc += sf * s;
+                acc += sf;
                 k += 1;
             } else {
-                let free = dn - dist(&x, &self.lat.point(id)) - self.top;
+                let free = (dn - slack - top) as f64;
                 k += if free > s { (free / s) as usize } else { 1 };
             }
         }
-        acc
+        acc as f64 * s
     }
 
     /// κ = 1 − cos(turn) at `a` between `prev → a` and `a → b`.
@@ -259,10 +261,17 @@ impl<const D: usize> Cost<'_, D> {
     /// Cost of the edge `a → b` entered from `prev`.
     #[inline]
     pub fn edge(&self, prev: Option<&[f64; D]>, a: &[f64; D], b: &[f64; D]) -> f64 {
-        let mut c = self.w.alpha * dist(a, b);
+        let mut c = self.edge_lb(prev, a, b);
         if self.w.beta > 0.0 {
             c += self.w.beta * self.seg_pen(a, b);
         }
+        c
+    }
+
+    /// The edge cost without its clearance penalty (a lower bound).
+    #[inline]
+    pub fn edge_lb(&self, prev: Option<&[f64; D]>, a: &[f64; D], b: &[f64; D]) -> f64 {
+        let mut c = self.w.alpha * dist(a, b);
         if self.w.gamma > 0.0 {
             if let Some(p) = prev {
                 c += self.w.gamma * Self::kappa(p, a, b);
@@ -390,14 +399,25 @@ impl<const D: usize> Ctx<'_, D> {
         let pj = self.lat.point(j);
         let ru = sc.recs[u as usize];
         let pu = self.pt(sc, u);
-        let c1 = ru.g + self.cost.edge(self.prev_pt(sc, u).as_ref(), &pu, &pj);
-        let mut best = (c1, u);
         let gj = sc.recs[slot as usize].g;
+        let beta = self.cost.w.beta;
+        // Clearance penalties are computed only for candidates that can
+        // still win on their lower bound.
+        let mut c1 = ru.g + self.cost.edge_lb(self.prev_pt(sc, u).as_ref(), &pu, &pj);
+        if beta > 0.0 && c1 < gj {
+            c1 += beta * self.cost.seg_pen(&pu, &pj);
+        }
+        let mut best = (c1, u);
         if u != START {
             let par = ru.parent;
             let ppar = self.pt(sc, par);
-            let c2 = sc.recs[par as usize].g
-                + self.cost.edge(self.prev_pt(sc, par).as_ref(), &ppar, &pj);
+            let mut c2 = sc.recs[par as usize].g
+                + self
+                    .cost
+                    .edge_lb(self.prev_pt(sc, par).as_ref(), &ppar, &pj);
+            if beta > 0.0 && c2 < best.0 && c2 < gj {
+                c2 += beta * self.cost.seg_pen(&ppar, &pj);
+            }
             if c2 < best.0 && c2 < gj {
                 stats.los_checks += 1;
                 if line_of_sight(self.g, &ppar, &pj, self.delta) {
