@@ -134,6 +134,16 @@ pub fn los_zero<const D: usize>(g: &Grid<D>, p: &[f64; D], q: &[f64; D]) -> bool
     if d.iter().all(|&x| x == 0.0) {
         return true;
     }
+    // Step the cell index of moving axis `a` across its next plane.
+    let advance = |a: usize, cur: &mut [i64; D], next_t: &mut [f64; D]| {
+        if d[a] > 0.0 {
+            cur[a] += 1;
+            next_t[a] = (cur[a] as f64 + 1.0 - p[a]) / d[a];
+        } else {
+            cur[a] -= 1;
+            next_t[a] = (cur[a] as f64 - p[a]) / d[a];
+        }
+    };
     // Cells of the current piece: the cube over the constant planes.
     let piece_low = |low: &[i64; D], cur: &[i64; D]| -> [i64; D] {
         let mut l = *low;
@@ -166,14 +176,7 @@ pub fn los_zero<const D: usize>(g: &Grid<D>, p: &[f64; D], q: &[f64; D]) -> bool
                 }
             }
             if count == 1 {
-                let a = crossing.unwrap();
-                if d[a] > 0.0 {
-                    cur[a] += 1;
-                    next_t[a] = (cur[a] as f64 + 1.0 - p[a]) / d[a];
-                } else {
-                    cur[a] -= 1;
-                    next_t[a] = (cur[a] as f64 - p[a]) / d[a];
-                }
+                advance(crossing.unwrap(), &mut cur, &mut next_t);
                 if g.blocked(cur) {
                     return false;
                 }
@@ -218,13 +221,7 @@ pub fn los_zero<const D: usize>(g: &Grid<D>, p: &[f64; D], q: &[f64; D]) -> bool
         // Advance the moving axes that crossed.
         for a in 0..D {
             if xplanes >> a & 1 == 1 {
-                if d[a] > 0.0 {
-                    cur[a] += 1;
-                    next_t[a] = (cur[a] as f64 + 1.0 - p[a]) / d[a];
-                } else {
-                    cur[a] -= 1;
-                    next_t[a] = (cur[a] as f64 - p[a]) / d[a];
-                }
+                advance(a, &mut cur, &mut next_t);
             }
         }
         if t < 1.0 {
