@@ -1,8 +1,11 @@
 """``plan`` and ``plan_many``: one entry point for every 2D/3D grid planner.
 
-Methods: ``"astar"`` (8/26-connected, MovingAI rules), ``"theta*"``,
-``"lazy-theta*"``. Every returned path is Δ-safe, certified exactly by the
-core, and its ``min_clearance`` is the exact minimum of D over the path.
+Methods: ``"hevc"`` (the paper's hybrid-expansion planner over the half-cell
+lattice, see ``rust/src/search/hevc.rs``), ``"astar"`` (8/26-connected,
+MovingAI rules), ``"theta*"``, ``"lazy-theta*"`` and ``"visgraph"`` (exact
+any-angle shortest paths, 2D, Δ = 0). Every returned path is Δ-safe,
+certified exactly by the core, and its ``min_clearance`` is the exact minimum
+of D over the path.
 """
 
 from __future__ import annotations
@@ -14,23 +17,58 @@ import numpy as np
 from . import metrics
 from .errors import InvalidInputError, PlanningError
 from .grid import OccupancyGrid, _point, _points
+from ._core import hevc_default_weights
 from .result import PlanResult
 
 __all__ = ["METHODS", "Weights", "plan", "plan_many"]
 
 #: planners implemented in the Rust core
-METHODS = ("astar", "theta*", "lazy-theta*")
+METHODS = ("hevc", "astar", "theta*", "lazy-theta*", "visgraph")
+
+_DEFAULT = hevc_default_weights()
 
 
 @dataclass(frozen=True)
 class Weights:
-    """Edge-cost weights of the HEVC planner (paper §5): α·length + β·φΔ + γ·κ,
-    priority f = g + h + λ·φΔ(n)."""
+    """Edge-cost weights of the HEVC planner (paper §5), in cell units so that
+    they do not depend on the grid resolution.
 
-    alpha: float = 1.0
-    beta: float = 0.0
-    gamma: float = 0.0
-    lam: float = 0.0
+    Edge cost ``alpha·|pq| + beta·|pq|·φΔ(p, q) + gamma·κ`` where φΔ is the mean
+    shortfall of D below the soft band ``[Δ, Δ + band]`` along the edge and
+    κ = 1 − cos(turn angle); priority ``f = g + h + lam·φΔ(n)``. The defaults
+    are the core's (``rust/src/search/hevc.rs``, ``Weights::default``, where
+    the measurements behind them are given). ``Weights.length_only()`` gives
+    the pure any-angle shortest-path planner.
+    """
+
+    alpha: float = _DEFAULT[0]
+    beta: float = _DEFAULT[1]
+    gamma: float = _DEFAULT[2]
+    lam: float = _DEFAULT[3]
+    band: float = _DEFAULT[4]  # cells
+
+    @classmethod
+    def length_only(cls) -> Weights:
+        return cls(alpha=1.0, beta=0.0, gamma=0.0, lam=0.0, band=0.0)
+
+    def as_tuple(self) -> list[float]:
+        return [
+            float(self.alpha),
+            float(self.beta),
+            float(self.gamma),
+            float(self.lam),
+            float(self.band),
+        ]
+
+
+def _weights(weights) -> list[float] | None:
+    if weights is None:
+        return None
+    if not isinstance(weights, Weights):
+        raise InvalidInputError(
+            f"weights must be a hevc_otpa.Weights, got {type(weights).__name__}"
+        )
+    return weights.as_tuple()
 
 
 def _check(grid, method: str, clearance: float):
@@ -68,7 +106,7 @@ def plan(
     grid: OccupancyGrid,
     start,
     goal,
-    method: str = "theta*",
+    method: str = "hevc",
     clearance: float = 0.0,
     weights: Weights | None = None,
     max_expansions: int | None = None,
@@ -86,7 +124,7 @@ def plan(
     clearance : float
         The margin Δ, metres (0 = classic grid rules: touch, never cross).
     weights : Weights, optional
-        Cost weights (HEVC only).
+        Cost weights (HEVC only; default ``Weights()``).
     max_expansions, timeout : optional
         Search limits (expansions; seconds). Hitting one raises ``SearchLimitError``.
 
@@ -100,7 +138,7 @@ def plan(
     clearance = _check(grid, method, clearance)
     s = _point(start, grid.ndim, "start")
     g = _point(goal, grid.ndim, "goal")
-    raw = grid._core.plan(method, s, g, clearance, max_expansions, timeout)
+    raw = grid._core.plan(method, s, g, clearance, max_expansions, timeout, _weights(weights))
     return _result(grid, raw, method, clearance)
 
 
@@ -108,7 +146,7 @@ def plan_many(
     grid: OccupancyGrid,
     starts,
     goals,
-    method: str = "theta*",
+    method: str = "hevc",
     clearance: float = 0.0,
     weights: Weights | None = None,
     max_expansions: int | None = None,
@@ -130,7 +168,10 @@ def plan_many(
     if s.shape != g.shape:
         raise InvalidInputError(f"starts {s.shape} and goals {g.shape} must have the same shape")
     out: list = []
-    for raw in grid._core.plan_many(method, s, g, clearance, max_expansions, timeout):
+    raw_all = grid._core.plan_many(
+        method, s, g, clearance, max_expansions, timeout, _weights(weights)
+    )
+    for raw in raw_all:
         if isinstance(raw, BaseException):
             if errors == "raise":
                 raise raw

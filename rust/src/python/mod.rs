@@ -4,7 +4,7 @@
 //! caught before they reach Python.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex, OnceLock};
 
 use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArray2,
@@ -18,6 +18,8 @@ use crate::clearance::{point_clearance, segment_clearance};
 use crate::error::Error;
 use crate::grid::Grid;
 use crate::los::{line_of_sight, point_valid_zero};
+use crate::search::hevc::{hevc, Lattice, Weights};
+use crate::search::visgraph::{visgraph, VisGraph};
 use crate::search::{
     astar::astar, theta::theta_star, theta::Variant, Limits, Plan, Query, Workspace,
 };
@@ -63,10 +65,39 @@ enum AnyGrid {
     G3(Arc<Grid<3>>),
 }
 
-/// The Rust side of `OccupancyGrid`: immutable, shareable across threads.
+/// The Rust side of `OccupancyGrid`: immutable, shareable across threads,
+/// with the per-grid planner data (HEVC lattices per Δ, the visibility
+/// graph) built on first use and cached.
 #[pyclass(frozen, module = "hevc_otpa._core", name = "CoreGrid")]
 struct CoreGrid {
     inner: AnyGrid,
+    lattices2: Mutex<Vec<(u64, Arc<Lattice<2>>)>>,
+    lattices3: Mutex<Vec<(u64, Arc<Lattice<3>>)>>,
+    vis: OnceLock<Arc<VisGraph>>,
+}
+
+/// How many HEVC lattices (one per Δ) a grid keeps.
+const LATTICE_CACHE: usize = 4;
+
+fn cached_lattice<const D: usize>(
+    cache: &Mutex<Vec<(u64, Arc<Lattice<D>>)>>,
+    g: &Grid<D>,
+    delta: f64,
+) -> Arc<Lattice<D>> {
+    let key = delta.to_bits();
+    let mut c = cache.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some(i) = c.iter().position(|(k, _)| *k == key) {
+        let hit = c.remove(i);
+        let lat = hit.1.clone();
+        c.push(hit); // most recently used last
+        return lat;
+    }
+    let lat = Arc::new(Lattice::build(g, delta));
+    if c.len() >= LATTICE_CACHE {
+        c.remove(0);
+    }
+    c.push((key, lat.clone()));
+    lat
 }
 
 fn arr<const D: usize>(py: Python<'_>, name: &str, v: &[f64]) -> PyResult<[f64; D]> {
@@ -89,11 +120,13 @@ fn finite(py: Python<'_>, name: &str, v: &[f64]) -> PyResult<()> {
 }
 
 /// Method name → planner.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, PartialEq)]
 enum Method {
     AStar,
     Theta,
     LazyTheta,
+    Hevc,
+    VisGraph,
 }
 
 fn method(py: Python<'_>, name: &str) -> PyResult<Method> {
@@ -101,18 +134,73 @@ fn method(py: Python<'_>, name: &str) -> PyResult<Method> {
         "astar" | "a*" => Method::AStar,
         "theta*" | "theta" => Method::Theta,
         "lazy-theta*" | "lazy_theta*" | "lazy-theta" => Method::LazyTheta,
+        "hevc" => Method::Hevc,
+        "visgraph" => Method::VisGraph,
         other => return Err(bad(py, format!("unknown method {other:?}"))),
     })
+}
+
+/// A planner bound to its per-grid data, ready to run queries.
+enum Planner<const D: usize> {
+    Grid(Method),
+    Hevc(Arc<Lattice<D>>, Weights),
+    /// Only constructed for 2D grids.
+    Vis(Arc<VisGraph>),
+}
+
+impl<const D: usize> Planner<D> {
+    fn run(&self, g: &Grid<D>, q: &Query<D>, ws: &mut Workspace) -> Result<Plan<D>, Error> {
+        match self {
+            Planner::Grid(m) => run(g, *m, q, ws),
+            Planner::Hevc(lat, w) => hevc(g, lat, q, w, ws),
+            Planner::Vis(vg) => {
+                // D == 2 here (see CoreGrid::planner); reinterpret the types.
+                let g2 = (g as &dyn std::any::Any)
+                    .downcast_ref::<Grid<2>>()
+                    .expect("2D grid");
+                let q2 = (q as &dyn std::any::Any)
+                    .downcast_ref::<Query<2>>()
+                    .expect("2D query");
+                let p = visgraph(g2, vg, q2, ws)?;
+                let path = p
+                    .path
+                    .iter()
+                    .map(|u| std::array::from_fn(|a| u[a]))
+                    .collect();
+                Ok(Plan {
+                    path,
+                    stats: p.stats,
+                })
+            }
+        }
+    }
+
+    fn run_tls(&self, g: &Grid<D>, q: &Query<D>) -> Result<Plan<D>, Error> {
+        WORKSPACE.with(|ws| self.run(g, q, &mut ws.borrow_mut()))
+    }
+}
+
+fn weights(py: Python<'_>, w: Option<Vec<f64>>) -> PyResult<Weights> {
+    match w {
+        None => Ok(Weights::default()),
+        Some(v) if v.len() == 5 => Ok(Weights {
+            alpha: v[0],
+            beta: v[1],
+            gamma: v[2],
+            lam: v[3],
+            band: v[4],
+        }),
+        Some(v) => Err(bad(
+            py,
+            format!("weights must be (alpha, beta, gamma, lam, band), got {v:?}"),
+        )),
+    }
 }
 
 thread_local! {
     /// One reusable search workspace per thread (the Python thread and each
     /// rayon worker), so repeated queries do not reallocate node arrays.
     static WORKSPACE: std::cell::RefCell<Workspace> = std::cell::RefCell::new(Workspace::new());
-}
-
-fn run_tls<const D: usize>(g: &Grid<D>, m: Method, q: &Query<D>) -> Result<Plan<D>, Error> {
-    WORKSPACE.with(|ws| run(g, m, q, &mut ws.borrow_mut()))
 }
 
 fn run<const D: usize>(
@@ -125,6 +213,7 @@ fn run<const D: usize>(
         Method::AStar => astar(g, q, ws),
         Method::Theta => theta_star(g, q, ws, Variant::Eager),
         Method::LazyTheta => theta_star(g, q, ws, Variant::Lazy),
+        Method::Hevc | Method::VisGraph => unreachable!("bound through Planner"),
     }
 }
 
@@ -211,6 +300,65 @@ macro_rules! with_grid {
     };
 }
 
+impl CoreGrid {
+    /// Binds a method to this grid's cached data (building it without the GIL).
+    fn planner<const D: usize>(
+        &self,
+        py: Python<'_>,
+        m: Method,
+        delta: f64,
+        w: Weights,
+    ) -> PyResult<Planner<D>> {
+        Ok(match m {
+            Method::Hevc => {
+                if !(delta.is_finite() && delta >= 0.0) {
+                    return Err(bad(
+                        py,
+                        format!("clearance must be finite and >= 0, got {delta}"),
+                    ));
+                }
+                let lat = match &self.inner {
+                    AnyGrid::G2(g) => {
+                        let l = detached(py, || cached_lattice(&self.lattices2, g, delta))?;
+                        (&l as &dyn std::any::Any)
+                            .downcast_ref::<Arc<Lattice<D>>>()
+                            .unwrap()
+                            .clone()
+                    }
+                    AnyGrid::G3(g) => {
+                        let l = detached(py, || cached_lattice(&self.lattices3, g, delta))?;
+                        (&l as &dyn std::any::Any)
+                            .downcast_ref::<Arc<Lattice<D>>>()
+                            .unwrap()
+                            .clone()
+                    }
+                };
+                Planner::Hevc(lat, w)
+            }
+            Method::VisGraph => match &self.inner {
+                AnyGrid::G2(g) => {
+                    if delta != 0.0 {
+                        return Err(bad(
+                            py,
+                            "method \"visgraph\" is exact for clearance = 0 only".into(),
+                        ));
+                    }
+                    let vg = detached(py, || {
+                        self.vis
+                            .get_or_init(|| Arc::new(VisGraph::build(g)))
+                            .clone()
+                    })?;
+                    Planner::Vis(vg)
+                }
+                AnyGrid::G3(_) => {
+                    return Err(bad(py, "method \"visgraph\" is 2D only".into()));
+                }
+            },
+            other => Planner::Grid(other),
+        })
+    }
+}
+
 #[pymethods]
 impl CoreGrid {
     #[new]
@@ -244,7 +392,12 @@ impl CoreGrid {
             }
             n => return Err(bad(py, format!("occupied must be 2D or 3D, got {n}D"))),
         };
-        Ok(Self { inner })
+        Ok(Self {
+            inner,
+            lattices2: Mutex::new(Vec::new()),
+            lattices3: Mutex::new(Vec::new()),
+            vis: OnceLock::new(),
+        })
     }
 
     /// Number of dimensions.
@@ -381,7 +534,7 @@ impl CoreGrid {
     }
 
     /// One query: returns (path (K, d), expanded, generated, los_checks, runtime_s).
-    #[pyo3(signature = (method_name, start, goal, clearance, max_expansions=None, timeout=None))]
+    #[pyo3(signature = (method_name, start, goal, clearance, max_expansions=None, timeout=None, weights=None))]
     #[allow(clippy::too_many_arguments)]
     fn plan<'py>(
         &self,
@@ -392,20 +545,23 @@ impl CoreGrid {
         clearance: f64,
         max_expansions: Option<i64>,
         timeout: Option<f64>,
+        weights: Option<Vec<f64>>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let m = method(py, method_name)?;
         let lim = limits(py, max_expansions, timeout)?;
+        let w = self::weights(py, weights)?;
         let r = with_grid!(self, g, D, {
             let q = query::<D>(py, g, &start, &goal, clearance, lim)?;
+            let planner = self.planner::<D>(py, m, q.delta, w)?;
             let g = g.clone();
-            detached(py, move || run_tls(&g, m, &q).map(|p| raw(&g, p)))?
+            detached(py, move || planner.run_tls(&g, &q).map(|p| raw(&g, p)))?
         });
         plan_tuple(py, r.map_err(|e| to_py_err(py, e))?, self.ndim())
     }
 
     /// Many queries in parallel (rayon, GIL released). Returns a list with, per
     /// query, either the plan tuple or the exception instance.
-    #[pyo3(signature = (method_name, starts, goals, clearance, max_expansions=None, timeout=None))]
+    #[pyo3(signature = (method_name, starts, goals, clearance, max_expansions=None, timeout=None, weights=None))]
     #[allow(clippy::too_many_arguments)]
     fn plan_many<'py>(
         &self,
@@ -416,9 +572,11 @@ impl CoreGrid {
         clearance: f64,
         max_expansions: Option<i64>,
         timeout: Option<f64>,
+        weights: Option<Vec<f64>>,
     ) -> PyResult<Vec<Bound<'py, PyAny>>> {
         let m = method(py, method_name)?;
         let lim = limits(py, max_expansions, timeout)?;
+        let w = self::weights(py, weights)?;
         let d = self.ndim();
         if starts.shape() != goals.shape() || starts.shape()[1] != d {
             return Err(bad(
@@ -438,13 +596,13 @@ impl CoreGrid {
                 .zip(t.chunks(D))
                 .map(|(a, b)| query::<D>(py, g, a, b, clearance, lim))
                 .collect::<PyResult<_>>()?;
+            let delta = clearance / g.resolution();
+            let planner = self.planner::<D>(py, m, delta, w)?;
             let g = g.clone();
             detached(py, move || {
                 qs.par_iter()
                     .with_max_len(1)
-                    .map_init(Workspace::new, |ws, q| {
-                        run(&g, m, q, ws).map(|p| raw(&g, p))
-                    })
+                    .map(|q| planner.run_tls(&g, q).map(|p| raw(&g, p)))
                     .collect()
             })?
         });
@@ -474,6 +632,13 @@ fn edt<'py>(
     out.into_pyarray(py).reshape(shape)
 }
 
+/// The core's default HEVC weights (alpha, beta, gamma, lam, band).
+#[pyfunction]
+fn hevc_default_weights() -> (f64, f64, f64, f64, f64) {
+    let w = Weights::default();
+    (w.alpha, w.beta, w.gamma, w.lam, w.band)
+}
+
 /// Number of threads rayon uses.
 #[pyfunction]
 fn num_threads() -> usize {
@@ -487,5 +652,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<CoreGrid>()?;
     m.add_function(wrap_pyfunction!(edt, m)?)?;
     m.add_function(wrap_pyfunction!(num_threads, m)?)?;
+    m.add_function(wrap_pyfunction!(hevc_default_weights, m)?)?;
     Ok(())
 }
