@@ -19,6 +19,11 @@ _LAZY = {
     "Robot": ("robot", "Robot"),
     "IKResult": ("ik", "IKResult"),
     "IKConfig": ("ik", "IKConfig"),
+    "Scene": ("scene", "Scene"),
+    "Box": ("scene", "Box"),
+    "Sphere": ("scene", "Sphere"),
+    "Cylinder": ("scene", "Cylinder"),
+    "Mesh": ("scene", "Mesh"),
 }
 
 __all__ = [

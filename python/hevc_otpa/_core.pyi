@@ -35,6 +35,7 @@ class CoreGrid:
         clearance: float,
         max_expansions: int | None = None,
         timeout: float | None = None,
+        weights: list[float] | None = None,
     ) -> tuple[npt.NDArray[np.float64], int, int, int, float]:
         """(path (K, d), expanded, generated, los_checks, runtime_s)."""
     def plan_many(
@@ -45,8 +46,20 @@ class CoreGrid:
         clearance: float,
         max_expansions: int | None = None,
         timeout: float | None = None,
+        weights: list[float] | None = None,
     ) -> list[Any]:
         """Per query the ``plan`` tuple or the exception instance."""
 
 def edt(occupied: npt.NDArray[np.bool_], sampling: list[float]) -> npt.NDArray[np.float64]: ...
 def num_threads() -> int: ...
+def hevc_default_weights() -> tuple[float, float, float, float, float]: ...
+def rasterize_scene(
+    shape: list[int],
+    origin: list[float],
+    resolution: float,
+    boxes: npt.NDArray[np.float64],
+    spheres: npt.NDArray[np.float64],
+    cylinders: npt.NDArray[np.float64],
+    meshes: list[tuple[npt.NDArray[np.float64], npt.NDArray[np.int64], bool]],
+) -> npt.NDArray[np.bool_]:
+    """(nx, ny, nz) conservative occupancy of the scene's primitives."""

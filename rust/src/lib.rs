@@ -20,6 +20,7 @@ pub mod error;
 pub mod grid;
 pub mod los;
 pub mod movingai;
+pub mod raster;
 pub mod search;
 
 #[cfg(feature = "python")]

@@ -7,7 +7,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::{Arc, Mutex, OnceLock};
 
 use numpy::{
-    IntoPyArray, PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArray2,
+    IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayDyn, PyArrayMethods, PyReadonlyArray2,
     PyReadonlyArrayDyn, PyUntypedArrayMethods,
 };
 use pyo3::exceptions::PyRuntimeError;
@@ -632,6 +632,62 @@ fn edt<'py>(
     out.into_pyarray(py).reshape(shape)
 }
 
+/// Conservative scene rasterisation (see `raster.rs`): the (nx, ny, nz) bool
+/// occupancy of every cell the boxes, spheres, cylinders and mesh triangles
+/// touch, plus the interiors of the solid meshes.
+#[pyfunction]
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+fn rasterize_scene<'py>(
+    py: Python<'py>,
+    shape: [usize; 3],
+    origin: [f64; 3],
+    resolution: f64,
+    boxes: PyReadonlyArray2<'py, f64>,
+    spheres: PyReadonlyArray2<'py, f64>,
+    cylinders: PyReadonlyArray2<'py, f64>,
+    meshes: Vec<(PyReadonlyArray2<'py, f64>, PyReadonlyArray2<'py, i64>, bool)>,
+) -> PyResult<Bound<'py, PyArray3<bool>>> {
+    use crate::raster;
+    fn rows(
+        py: Python<'_>,
+        a: &PyReadonlyArray2<'_, f64>,
+        name: &str,
+        width: usize,
+    ) -> PyResult<Vec<f64>> {
+        if a.shape()[1] != width && a.shape()[0] != 0 {
+            return Err(bad(
+                py,
+                format!("{name} must have shape (N, {width}), got {:?}", a.shape()),
+            ));
+        }
+        Ok(a.as_array().iter().copied().collect())
+    }
+    let b = rows(py, &boxes, "boxes", raster::BOX_ROW)?;
+    let s = rows(py, &spheres, "spheres", raster::SPHERE_ROW)?;
+    let c = rows(py, &cylinders, "cylinders", raster::CYLINDER_ROW)?;
+    let mut ms = Vec::with_capacity(meshes.len());
+    for (n, (v, f, solid)) in meshes.iter().enumerate() {
+        if v.shape()[1] != 3 || f.shape()[1] != 3 {
+            return Err(bad(
+                py,
+                format!(
+                    "meshes[{n}]: vertices and faces must have shape (N, 3), got {:?} and {:?}",
+                    v.shape(),
+                    f.shape()
+                ),
+            ));
+        }
+        let v: Vec<f64> = v.as_array().iter().copied().collect();
+        let f: Vec<i64> = f.as_array().iter().copied().collect();
+        ms.push((v, f, *solid));
+    }
+    let grid = raster::GridSpec::new(shape, origin, resolution).map_err(|e| to_py_err(py, e))?;
+    let scene = raster::SceneSpec::from_rows(&b, &s, &c, &ms).map_err(|e| to_py_err(py, e))?;
+    let occ = detached(py, move || raster::rasterize_scene(&grid, &scene))?
+        .map_err(|e| to_py_err(py, e))?;
+    occ.into_pyarray(py).reshape(shape)
+}
+
 /// The core's default HEVC weights (alpha, beta, gamma, lam, band).
 #[pyfunction]
 fn hevc_default_weights() -> (f64, f64, f64, f64, f64) {
@@ -653,5 +709,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(edt, m)?)?;
     m.add_function(wrap_pyfunction!(num_threads, m)?)?;
     m.add_function(wrap_pyfunction!(hevc_default_weights, m)?)?;
+    m.add_function(wrap_pyfunction!(rasterize_scene, m)?)?;
     Ok(())
 }
