@@ -48,7 +48,6 @@ def _plot_plans(grid, results: dict, start, goal, path: Path, title: str) -> Non
 def demo(args) -> int:
     """Plan the longest query of a street map with every planner at Δ, plot, summarise."""
     import hevc_otpa as ho
-    from hevc_otpa.planning import METHODS
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -65,9 +64,10 @@ def demo(args) -> int:
     start = grid.cell_to_world([q.start])[0]
     goal = grid.cell_to_world([q.goal])[0]
     results = {}
-    for method in METHODS:
+    methods = ["hevc", "astar", "theta*", "lazy-theta*"] + (["visgraph"] if delta == 0 else [])
+    for method in methods:
         try:
-            results[method] = ho.plan(grid, start, goal, method=method, clearance=delta)
+            results[method] = ho.plan(grid, start, goal, method=method, clearance=delta, timeout=60)
         except ho.PlanningError as e:
             print(f"{method}: {e}")
     print(
