@@ -15,9 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import metrics
+from ._core import hevc_default_weights
 from .errors import InvalidInputError, PlanningError
 from .grid import OccupancyGrid, _point, _points
-from ._core import hevc_default_weights
 from .result import PlanResult
 
 __all__ = ["METHODS", "Weights", "plan", "plan_many"]
