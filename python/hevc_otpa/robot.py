@@ -972,6 +972,94 @@ class Robot:
             cfg = cfg.replace(**overrides)
         return solve_ik(self, target, self.ready if q_seed is None else q_seed, cfg, q_prev=q_prev)
 
+    # ------------------------------------------------------------------
+    # Sphere collision model (implemented in collision.py)
+    # ------------------------------------------------------------------
+
+    def _collision(self) -> Any:
+        checker = self.__dict__.get("_collision_checker")
+        if checker is None:
+            from .collision import CollisionChecker, fit_sphere_model
+
+            checker = CollisionChecker(self, fit_sphere_model(self))
+            self._collision_checker = checker
+        return checker
+
+    @property
+    def collision_spheres(self) -> Any:
+        """The :class:`~hevc_otpa.collision.SphereModel` (fitted to the URDF
+        collision geometry on first use and cached on disk; see
+        :mod:`hevc_otpa.collision`)."""
+        return self._collision().spheres
+
+    def set_collision_spheres(self, spheres: Any, *, replace_all: bool = False) -> None:
+        """Override link spheres: ``{link: (centres_local (k, 3), radii (k,))}``
+        (centres in the link frame, metres), a ``SphereModel``, or a YAML file
+        path (:func:`hevc_otpa.collision.load_spheres_yaml`). Links not given
+        keep their fitted spheres unless ``replace_all``."""
+        from . import collision as col
+
+        if isinstance(spheres, col.SphereModel):
+            model = spheres
+        else:
+            if isinstance(spheres, (str, os.PathLike)):
+                spheres = col.load_spheres_yaml(spheres)
+            base = None if replace_all else self.collision_spheres
+            model = col.override_sphere_model(self, base, spheres, replace_all=replace_all)
+        self._collision_checker = col.CollisionChecker(self, model)
+
+    def link_spheres(self, q: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World sphere centres (S, 3), radii (S,) and link index (S,) (into
+        ``collision_spheres.link_names``) at ``q``."""
+        return self._collision().link_spheres(self.data, _as_vector(q, self.nq, "q"))
+
+    def clearance(self, q: Any, grid: Any, *, return_all: bool = False, **kwargs: Any) -> Any:
+        """Sphere clearance ``min_i D(c_i(q)) - r_i`` (m) and its gradient (nv,).
+
+        ``return_all=True``: per sphere, (E,) values and (E, nv) gradients.
+        ``gradient=False`` returns the value(s) only; ``include_static=True``
+        adds the spheres of the fixed base; ``cap`` returns
+        ``min(D, cap) - r`` (a cheaper lower bound). See
+        :meth:`hevc_otpa.collision.CollisionChecker.clearance`.
+        """
+        qa = _as_vector(q, self.nq, "q")
+        return self._collision().clearance(self.data, qa, grid, return_all=return_all, **kwargs)
+
+    def self_clearance(self, q: Any, *, return_all: bool = False) -> Any:
+        """Min over the checked sphere pairs of ``|c_a - c_b| - r_a - r_b`` (m)."""
+        qa = _as_vector(q, self.nq, "q")
+        return self._collision().self_clearance(self.data, qa, return_all=return_all)
+
+    def is_safe(
+        self, q: Any, grid: Any, clearance: float = 0.0, *, self_margin: float = 0.0
+    ) -> bool:
+        """Within the limits, sphere clearance >= ``clearance`` (Δ, m; ``grid``
+        may be None) and self-clearance >= ``self_margin``."""
+        qa = _as_vector(q, self.nq, "q")
+        if not (np.all(qa >= self.lower) and np.all(qa <= self.upper)):
+            return False
+        chk = self._collision()
+        if chk.self_clearance(self.data, qa) < self_margin:
+            return False
+        return grid is None or chk.clearance(self.data, qa, grid, gradient=False) >= clearance
+
+    def segment_is_safe(
+        self, q_a: Any, q_b: Any, grid: Any, clearance: float = 0.0, **kwargs: Any
+    ) -> bool:
+        """Certified check of the joint-space segment ``q_a → q_b`` (never a
+        false True); options as :meth:`hevc_otpa.collision.CollisionChecker.certify_segment`."""
+        return self.certify_segment(q_a, q_b, grid, clearance, **kwargs).safe
+
+    def certify_segment(
+        self, q_a: Any, q_b: Any, grid: Any, clearance: float = 0.0, **kwargs: Any
+    ) -> Any:
+        """:meth:`segment_is_safe` with details (a ``SegmentCertificate``)."""
+        qa = _as_vector(q_a, self.nq, "q_a")
+        qb = _as_vector(q_b, self.nq, "q_b")
+        return self._collision().certify_segment(
+            self.data, qa, qb, grid, float(clearance), lower=self.lower, upper=self.upper, **kwargs
+        )
+
     def __repr__(self) -> str:
         return (
             f"Robot(name={self.name!r}, nq={self.nq}, ee_frame={self.ee_frame!r}, "
