@@ -11,5 +11,6 @@ README = Path(__file__).resolve().parent.parent / "README.md"
 def test_readme_python_blocks_run():
     blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
     assert blocks
+    namespace: dict = {}  # blocks build on each other, as a reader would run them
     for code in blocks:
-        exec(compile(code, "README.md", "exec"), {})
+        exec(compile(code, "README.md", "exec"), namespace)
