@@ -133,11 +133,6 @@ pub struct Workspace {
     cache: Vec<f32>,
     /// The open list.
     pub heap: heap::OpenList,
-    /// The indexed open list (decrease-key) and its node positions.
-    pub iheap: heap::IndexedHeap,
-    /// Heap position per node for `iheap`. Not reset per query: a search
-    /// using `iheap` sets `pos[k] = NOT_IN_HEAP` when it first reaches `k`.
-    pub pos: Vec<u32>,
     /// The monotone open list of A*.
     pub radix: heap::RadixHeap,
 }
@@ -154,7 +149,6 @@ impl Workspace {
             self.nodes.resize(n, NodeRec::default());
             self.cache_tag.resize(n, 0);
             self.cache.resize(n, 0.0);
-            self.pos.resize(n, heap::NOT_IN_HEAP);
         }
         self.gen += 1;
         if self.gen >= u32::MAX >> 1 {
@@ -163,7 +157,6 @@ impl Workspace {
             self.gen = 1;
         }
         self.heap.clear();
-        self.iheap.clear();
         self.radix.clear();
     }
 
