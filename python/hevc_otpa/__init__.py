@@ -24,6 +24,10 @@ _LAZY = {
     "Sphere": ("scene", "Sphere"),
     "Cylinder": ("scene", "Cylinder"),
     "Mesh": ("scene", "Mesh"),
+    "workspace_to_joint_path": ("jointpath", "workspace_to_joint_path"),
+    "JointPath": ("jointpath", "JointPath"),
+    "IKError": ("jointpath", "IKError"),
+    "JointPathError": ("jointpath", "JointPathError"),
 }
 
 __all__ = [
