@@ -14,6 +14,8 @@ Suites
 ``plan-many``  ``plan_many`` (all cores) vs a serial loop of single queries.
 ``street``     every query of the street maps: A* against the ``.scen`` optimum,
                any-angle planners not longer than it.
+``hevc``       HEVC vs A*, Theta* (and visgraph at Δ = 0) on 1,020 street queries
+               and 300 per density on generated maps, Δ = 0 and 1 cell.
 """
 
 from __future__ import annotations
@@ -338,7 +340,98 @@ def bench_street(quick: bool, out: Path) -> str:
     return text
 
 
+# -------------------------------------------------------------------- hevc
+def _street_sample(per_map: int, delta: float):
+    """``per_map`` queries per 512 street map, evenly spread over the .scen
+    file (so every difficulty bucket is represented), ends with D ≥ delta."""
+    for path in maps.street_maps(512):
+        g = OccupancyGrid.from_movingai(path)
+        sc = maps.load_scen(path.with_name(path.name + ".scen"))
+        pts = np.array([[c[0] + 0.5, c[1] + 0.5] for q in sc for c in (q.start, q.goal)])
+        d = g.clearance(pts)
+        ok = [i for i in range(len(sc)) if min(d[2 * i], d[2 * i + 1]) >= delta]
+        pick = [ok[int(k)] for k in np.linspace(0, len(ok) - 1, per_map)]
+        yield path.stem, g, [(pts[2 * i], pts[2 * i + 1]) for i in pick]
+
+
+def _generated_sample(density: str, maps_n: int, per_map: int, delta: float, seed: int):
+    for k in range(maps_n):
+        g = OccupancyGrid(maps.random_map(density, (256, 256), seed=seed + k), 1.0)
+        st, go = maps.random_queries(g, per_map, clearance=max(delta, 0.5), seed=seed + k)
+        yield f"{density}-{k}", g, list(zip(st, go, strict=True))
+
+
+def bench_hevc(quick: bool, out: Path) -> str:
+    """HEVC against A*, Theta* (and the exact visgraph at Δ = 0) on the same queries."""
+    methods = ["astar", "theta*", "hevc"]
+    per_map = 4 if quick else 34
+    gen_maps, gen_per = (2, 10) if quick else (10, 30)
+    rows, records = [], []
+    workloads = [("street-512", lambda d: _street_sample(per_map, d))] + [
+        (dens, lambda d, dens=dens: _generated_sample(dens, gen_maps, gen_per, d, 100))
+        for dens in ("sparse", "moderate", "dense")
+    ]
+    for name, make in workloads:
+        for delta in (0.0, 1.0):
+            ms = methods + (["visgraph"] if delta == 0 else [])
+            recs = []
+            for _, g, qs in _progress(list(make(delta)), f"hevc {name} Δ={delta:g}"):
+                for a, b in qs:
+                    r = {}
+                    for m in ms:
+                        try:
+                            path, exp, _, _, t = g._core.plan(
+                                m, list(a), list(b), delta, None, 30.0
+                            )
+                            length = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+                            r[m] = (length, exp, t)
+                        except Exception as e:  # noqa: BLE001 - a failed query is a recorded outcome
+                            r[m] = (type(e).__name__,)
+                    recs.append(r)
+            ok = [r for r in recs if all(len(r[m]) == 3 for m in ms)]
+
+            def ratio(m, ref, k, ok=ok):
+                v = np.array([r[m][k] / r[ref][k] for r in ok if r[ref][k] > 0])
+                return float(np.mean(v)), float(np.median(v))
+
+            row = {"workload": name, "Δ cells": delta, "queries": len(recs), "all solved": len(ok)}
+            for ref in ("astar", "theta*"):
+                row[f"len/{ref}"] = ratio("hevc", ref, 0)[0]
+                row[f"exp/{ref}"] = ratio("hevc", ref, 1)[1]
+                tot_h = sum(r["hevc"][2] for r in ok)
+                tot_r = sum(r[ref][2] for r in ok)
+                row[f"time/{ref}"] = tot_h / tot_r
+            if delta == 0:
+                row["len/visgraph"] = ratio("hevc", "visgraph", 0)[0]
+            row["hevc median ms"] = 1e3 * float(np.median([r["hevc"][2] for r in ok]))
+            row["failures"] = {m: sum(len(r[m]) != 3 for r in recs) for m in ms}
+            rows.append(row)
+            records.append({"workload": name, "delta": delta, "records": recs})
+    _save(out, "hevc", {"rows": rows})
+    cols = [
+        "workload",
+        "Δ cells",
+        "queries",
+        "all solved",
+        "len/astar",
+        "len/theta*",
+        "len/visgraph",
+        "exp/astar",
+        "exp/theta*",
+        "time/astar",
+        "time/theta*",
+        "hevc median ms",
+        "failures",
+    ]
+    return (
+        _table(rows, cols)
+        + "\n\nlen/X: mean per-query length ratio; exp/X: median per-query expansion ratio;"
+        " time/X: ratio of total search time; default weights."
+    )
+
+
 SUITES: dict[str, Callable[..., str]] = {
+    "hevc": bench_hevc,
     "edt": bench_edt,
     "search": bench_search,
     "plan-many": bench_plan_many,
