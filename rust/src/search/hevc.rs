@@ -46,47 +46,83 @@
 //! keeps, separately, the JPS arrival directions (for pruning; a node keeps
 //! *every* direction it was reached by and a new direction re-expands just
 //! that direction, so no canonical path is lost to tie-breaking) and an
-//! any-angle parent (for cost): generating jump point j from k tries
-//! `parent(k) → j` under the certified line of sight (Theta* path 2), else
-//! `k → j` (the jump segment itself, certified by the lattice). Priority
-//! `f = g + h + λ·φΔ(n)` with `h = α·|n − goal|` (admissible, consistent).
-//! With β = γ = λ = 0 every popped node has g ≤ its lattice distance (the
-//! first unexpanded state of an optimal jump-point path is always open with
-//! f ≤ its lattice distance + h, and h is 1-Lipschitz), so the returned
-//! path is never longer than the lattice optimum, which at Δ = 0 is at most
-//! the MovingAI octile optimum.
+//! any-angle parent (for cost). Generating jump point j from k offers
+//! `parent(k) → j` (Theta* path 2) and `k → j` (the jump segment, certified
+//! by the lattice). Like Lazy Theta* (Nash, Koenig & Tovey 2010) the
+//! shortcut is *assumed* and its certified line of sight is checked only
+//! when j is popped; if it fails, j falls back to its best certified
+//! predecessor. The clearance penalty of j's link is likewise added only
+//! when j is popped. Whenever settling raises j's cost it is re-queued, so
+//! a node is only ever expanded with its exact key. Why: about a third of
+//! the generated jump points are never expanded, and their line-of-sight
+//! tests and penalty samples were most of the cost. Expanded records keep
+//! their cost (no reopening, as in Theta*): with lazily settled costs an
+//! optimistic bound could otherwise reopen a node indefinitely.
+//!
+//! Priority `f = g + h + λ·φΔ(n)` with `h = α·|n − goal|` (admissible,
+//! consistent). With β = γ = λ = 0 every popped node has g ≤ its lattice
+//! distance: take an optimal jump-point path; its first unexpanded state is
+//! open with f ≤ its lattice distance + h (it was offered by the previous,
+//! expanded, state; keys are exact at the pop), and a node popped before it
+//! has f no larger, which bounds its g because h is 1-Lipschitz. So the
+//! returned path is never longer than the lattice optimum, which at Δ = 0 is
+//! at most the MovingAI octile optimum.
+//!
+//! The jumps: in 2D, straight scans read 64 nodes at a time from row and
+//! column validity bitsets (the stop set of a row is "invalid, or a side
+//! node valid whose predecessor along the row is not"); diagonal jumps step
+//! and scan both straight sub-directions (block-based JPS, Harabor &
+//! Grastien 2014). In 3D, forced-ness of the six straight directions is
+//! precomputed into per-direction stop bit lines, so straight jumps are bit
+//! scans too; 2- and 3-axis diagonal jumps step node by node (nodes whose 26
+//! neighbours are all valid are skipped without a rule lookup) and recurse
+//! into their sub-directions.
 //!
 //! # Cost (paper §5)
 //!
 //! Edge cost `α·|pq| + β·|pq|·φΔ(p, q) + γ·κ`:
 //!
 //! * φΔ(p, q) is the mean shortfall of D below a soft band,
-//!   `mean_s max(0, Δ + band − D(s))`, sampled every ≤ ½ cell with D from
-//!   the nearest lattice node. The paper's literal φΔ, `mean max(0, Δ − D)`,
-//!   is identically 0 on admissible (Δ-safe) edges, so a band above Δ is
-//!   what makes it act. It is weighted by the edge length (i.e. the
-//!   integral of the shortfall) so that the cost of a straight run does not
-//!   depend on where it is cut into edges; an unweighted mean would make
-//!   the penalty of a long edge as small as that of a short one.
+//!   `mean_s max(0, Δ + band − D(s))`, sampled every ≤ 1 cell with D from
+//!   the nearest lattice node (exact there, kept to 1/256 cell); stretches
+//!   whose 1-Lipschitz lower bound clears the band are skipped. The
+//!   paper's literal φΔ, `mean max(0, Δ − D)`, is identically 0 on
+//!   admissible (Δ-safe) edges, so a band above Δ is what makes it act. It
+//!   is weighted by the edge length (i.e. it is the integral of the
+//!   shortfall) so that the cost of a straight run does not depend on where
+//!   it is cut into edges; an unweighted mean would make the penalty of a
+//!   long edge as small as that of a short one.
 //! * κ = 1 − cos(turn angle) between the incoming and the outgoing edge.
 //! * The node term of the priority is φΔ(n) = max(0, Δ + band − D(n)).
 //!
 //! With β, γ, λ > 0 the JPS symmetry argument no longer holds for the cost:
 //! the multi-objective cost is applied at the level of jump-point edges
-//! (any-angle parent choice, open-list order, string pulling), not per
-//! lattice move, and the search is no longer cost-optimal.
+//! (any-angle parent choice, open-list order, post-processing), not per
+//! lattice move, and the search is no longer cost-optimal. In particular κ
+//! is charged on the search's raw waypoints, which post-processing then
+//! moves, so γ steers the choice of route (measurably lowering the total
+//! turning on average) without guaranteeing it query by query.
 //!
 //! # Termination and post-processing
 //!
 //! The start and the goal are arbitrary points: the start seeds the lattice
-//! nodes of its cell that it sees (itself when it is a lattice node); the
-//! goal's visible cell nodes are *targets* on which every jump stops.
-//! Δ-offset termination: a target, or any expanded node within
-//! [`TERM_RADIUS`] cells of the goal, connects to the goal when it (or its
-//! parent) is in certified sight of it; the search ends when the goal is
-//! popped. A straight start–goal segment is tried first. The few
-//! waypoints are then string-pulled (a waypoint is dropped when its
-//! neighbours see each other and the cost falls) and every final segment is
+//! points of its cell (corners, edge/face midpoints, centre) that are nodes
+//! and that it sees, or just itself when it is a node; the goal's visible
+//! cell nodes are *targets* on which every jump stops. A straight
+//! start–goal segment is tried first. Δ-offset termination: an expanded
+//! target, or any expanded node within [`TERM_RADIUS`] cells of the goal,
+//! connects to the goal when it (or its parent) is in certified sight of
+//! it; the search ends when the goal is popped.
+//!
+//! The few waypoints are then refined: a waypoint is dropped when its
+//! neighbours see each other and the cost does not rise (string pulling),
+//! and in 2D a bend b between a and c is made taut: the obstacles inside
+//! the triangle abc lie on the ac side of its free legs, so the shortest
+//! path homotopic to a-b-c is the b-side convex-hull chain over the convex
+//! obstacle corners in the triangle (exact at Δ = 0; at Δ > 0 the corners
+//! are first moved away from their blocked cell by Δ on both axes). A
+//! replacement is kept only if every new segment passes the certified line
+//! of sight and the cost falls (`hevc/taut.rs`). Every final segment is
 //! re-checked with `los::line_of_sight`.
 //!
 //! # Completeness fallback
@@ -96,6 +132,15 @@
 //! Theta* over the full lattice neighbourhood runs, each move certified by
 //! its box or by the line of sight. It contains every A* (cell-centre)
 //! path, so HEVC finds a path whenever the Δ-constrained A* does.
+//!
+//! # Memory
+//!
+//! The [`Lattice`] keeps per padded lattice node (≈ 2^d nodes per cell) 2
+//! bytes of D and 1 validity bit; 2D adds row/column bitsets and the
+//! corner bitset, 3D an interior bit and six stop bits per node (≈ 3.5
+//! bytes per node in all: ≈ 225 MB for a 200³-cell grid). Search records live in
+//! a thread-local scratch (dense slot map up to 2^23 nodes, a hash map
+//! beyond), so the [`Workspace`] argument is unused.
 //!
 //! # Defaults
 //!
@@ -126,7 +171,7 @@ use crate::los::{line_of_sight, point_valid_zero};
 
 /// Δ-offset termination radius (cells): expanded nodes this close to the goal
 /// try a direct, certified connection to it.
-pub const TERM_RADIUS: f64 = 6.0;
+pub const TERM_RADIUS: f64 = 12.0;
 
 /// Weights of the multi-objective cost (module docs). Cell units.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -144,13 +189,26 @@ pub struct Weights {
 }
 
 impl Default for Weights {
-    /// `alpha = 1, beta = 0.05, gamma = 0.1, lam = 0.05, band = 1`.
+    /// `alpha = 1, beta = 0.1, gamma = 0.25, lam = 0, band = 1` (cell units),
+    /// chosen on the 512 street maps (30 maps × 8 stratified queries, Δ = 0
+    /// and Δ = 1, one weight varied at a time, interleaved with A*):
+    ///
+    /// * γ = 0.25 lowers the total turning by 1.5 % (Δ = 0) and 3 % (Δ = 1)
+    ///   at no measurable cost in length or runtime (γ = 0.1–0.5 behave
+    ///   alike; larger γ starts trading length for turns).
+    /// * β = 0.1 lowers the share of the path inside the soft band (D < Δ + 1)
+    ///   by 4 % for +0.05 % length; any β > 0 costs ~35–45 % runtime (the
+    ///   penalty is sampled along every settled link), larger β buys more
+    ///   clearance (β = 0.5: −18 % in-band length, +0.4 % length).
+    /// * λ has no measurable effect there (jump points sit at obstacle
+    ///   corners, so φΔ(n) is nearly the same at every open node): 0.
+    /// * band = 1 cell.
     fn default() -> Self {
         Self {
             alpha: 1.0,
-            beta: 0.05,
-            gamma: 0.1,
-            lam: 0.05,
+            beta: 0.1,
+            gamma: 0.25,
+            lam: 0.0,
             band: 1.0,
         }
     }
@@ -196,8 +254,6 @@ impl Weights {
 pub struct Report {
     /// The complete fallback search ran.
     pub fallback: bool,
-    /// Records whose cost improved after expansion (re-expanded).
-    pub reopened: u64,
     /// Expansions of a node for a newly seen arrival direction.
     pub dir_reexpansions: u64,
     /// Waypoints before string pulling.
@@ -371,7 +427,6 @@ pub fn hevc_report<const D: usize>(
         sc.memo = memo;
         res
     })?;
-    report.reopened = cnt.reopened;
     report.dir_reexpansions = cnt.dir_reexpansions;
     let mut path = None;
     if let Some(p) = found {

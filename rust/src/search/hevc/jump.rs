@@ -90,6 +90,54 @@ impl<'a, const D: usize> JpsN<'a, D> {
     }
 }
 
+impl<const D: usize> JpsN<'_, D> {
+    /// Straight jump along one axis (3D), on the precomputed stop line of
+    /// its direction: the first stop ahead is a jump point when valid and a
+    /// dead end when not; a target on the line ahead stops it first.
+    fn scan_line(&mut self, id: u32, m: usize) -> Option<u32> {
+        let lat = self.lat;
+        let o = self.rules.off[m];
+        let a = (0..D).find(|&b| o[b] != 0).unwrap();
+        let dir = o[a];
+        let c = lat.pcoords(id);
+        let lw = lat.line_words[a];
+        let which = 2 * a + (dir > 0) as usize;
+        let line = &lat.stops[which][lat.line_of(&c, a) * lw..(lat.line_of(&c, a) + 1) * lw];
+        // nearest target on this line ahead
+        let mut cap = usize::MAX;
+        for &t in &self.targets.ids {
+            let tc = lat.pcoords(t);
+            if (0..D).all(|b| b == a || tc[b] == c[b]) {
+                let ahead = if dir > 0 { tc[a] > c[a] } else { tc[a] < c[a] };
+                if ahead {
+                    cap = cap.min(tc[a].abs_diff(c[a]));
+                }
+            }
+        }
+        let mut k = 1usize; // steps from id
+        loop {
+            let p = if dir > 0 { c[a] + k } else { c[a] - k };
+            let w = if dir > 0 {
+                win(line, p + OFF)
+            } else {
+                win(line, p + OFF - 63).reverse_bits()
+            };
+            let run = w.trailing_zeros() as usize;
+            // the target is met first (targets are valid, so ties go to it)
+            if cap >= k && cap - k < 64 && cap - k <= run {
+                let step = (cap as i64) * dir as i64 * lat.pstrides[a] as i64;
+                return Some((id as i64 + step) as u32);
+            }
+            if run < 64 {
+                let kk = k + run;
+                let x = (id as i64 + (kk as i64) * dir as i64 * lat.pstrides[a] as i64) as u32;
+                return if lat.is_valid(x) { Some(x) } else { None };
+            }
+            k += 64;
+        }
+    }
+}
+
 impl<const D: usize> Expand for JpsN<'_, D> {
     #[inline]
     fn pattern(&self, id: u32) -> u32 {
@@ -108,6 +156,9 @@ impl<const D: usize> Expand for JpsN<'_, D> {
 
     fn jump(&mut self, id: u32, m: usize) -> Option<u32> {
         let rules = self.rules;
+        if D == 3 && rules.order[m] == 1 {
+            return self.scan_line(id, m);
+        }
         let mut x = id;
         loop {
             if !self.move_ok(x, m) {

@@ -16,10 +16,12 @@
 //! which a separable squared EDT (Felzenszwalb–Huttenlocher) on the lattice
 //! computes exactly in integers. The value kept per node is `4 D²` (the
 //! squared distance in lattice steps), saturated at `u16::MAX`, i.e. exact
-//! for D < 127.99 cells and a lower bound beyond.
+//! for D < 127.99 cells, and is turned into the validity bits and a linear
+//! `floor(256 D)` kept for the clearance penalty.
 
 use rayon::prelude::*;
 
+use super::rules::{Memo, Rules};
 use crate::clearance::point_clearance;
 use crate::grid::Grid;
 
@@ -44,12 +46,22 @@ pub struct Lattice<const D: usize> {
     pub(super) pstrides: [usize; D],
     /// Number of padded nodes.
     pub(super) plen: usize,
-    /// `4 D²` per padded node (0 on padding), saturated.
-    pub(super) d4: Vec<u16>,
+    /// `floor(256 D)` per padded node (0 on padding), saturated at
+    /// `u16::MAX` (D ≥ 255.99 cells): a lower bound of D within 1/256 cell,
+    /// used by the clearance penalty (validity uses the exact values).
+    pub(super) dq: Vec<u16>,
     /// Validity bit per padded node.
     pub(super) valid: Vec<u64>,
     /// 3D: "this node and its 26 neighbours are valid" bit per padded node.
     pub(super) interior: Vec<u64>,
+    /// 3D: per axis `a` and direction (`2a` negative, `2a + 1` positive), one
+    /// bit line per axis-parallel lattice line: a node's bit is set when a
+    /// straight jump in that direction must stop there (the node is invalid,
+    /// or has a forced neighbour for that arrival direction). Line `l` (the
+    /// other coordinates in C order) is at words `l * line_words[a] ..`,
+    /// coordinate `c_a` at bit `c_a + OFF`.
+    pub(super) stops: Vec<Vec<u64>>,
+    pub(super) line_words: Vec<usize>,
     /// 2D: validity rows along axis 1, one per padded axis-0 index,
     /// `row_words` words each, padded axis-1 coordinate `b` at bit `b + OFF`.
     pub(super) rows: Vec<u64>,
@@ -62,8 +74,6 @@ pub struct Lattice<const D: usize> {
     /// over y per x, `corner_words` words each.
     pub(super) corners: Vec<u64>,
     pub(super) corner_words: usize,
-    /// D (cells) per stored `4 D²` value.
-    pub(super) dtab: Vec<f32>,
     /// Set when the lattice could not be built (too large).
     pub(super) error: Option<String>,
     /// Seconds spent in `build`.
@@ -250,16 +260,17 @@ impl<const D: usize> Lattice<D> {
             pshape,
             pstrides,
             plen: 0,
-            d4: Vec::new(),
+            dq: Vec::new(),
             valid: Vec::new(),
             interior: Vec::new(),
+            stops: Vec::new(),
+            line_words: Vec::new(),
             rows: Vec::new(),
             row_words: 0,
             cols: Vec::new(),
             col_words: 0,
             corners: Vec::new(),
             corner_words: 0,
-            dtab: Vec::new(),
             error: None,
             build_s: 0.0,
         };
@@ -278,17 +289,26 @@ impl<const D: usize> Lattice<D> {
         } else {
             0.0
         };
-        lat.d4 = seeds(g, pshape, pstrides);
-        edt_inplace(&mut lat.d4, pshape, pstrides);
-        lat.valid = validity(g, &lat.d4, pshape, pstrides, d);
+        let mut d4 = seeds(g, pshape, pstrides);
+        edt_inplace(&mut d4, pshape, pstrides);
+        lat.valid = validity(g, &d4, pshape, pstrides, d);
+        // 4D² -> floor(256 D), in place
+        d4.par_iter_mut().for_each(|v| {
+            *v = if *v == SAT {
+                u16::MAX
+            } else {
+                ((*v as f64).sqrt() * 128.0).floor().min(u16::MAX as f64) as u16
+            };
+        });
+        lat.dq = d4;
         if D == 3 {
             lat.interior = interior_bits(&lat.valid, pshape, pstrides);
+            lat.build_stops();
         }
         if D == 2 {
             lat.build_scan_bitsets();
             lat.build_corners(g);
         }
-        lat.dtab = (0..=SAT as u32).map(|v| (v as f64 * 0.25).sqrt() as f32).collect();
         lat.build_s = t0.elapsed().as_secs_f64();
         lat
     }
@@ -308,22 +328,6 @@ impl<const D: usize> Lattice<D> {
         self.valid.iter().map(|w| w.count_ones() as usize).sum()
     }
 
-    /// Exact clearance D (cell units) at lattice point `c` (doubled
-    /// coordinates), saturated at 127.99 cells; `None` outside the lattice.
-    pub fn clearance_at(&self, c: [usize; D]) -> Option<f64> {
-        if self.error.is_some() {
-            return None;
-        }
-        let mut id = 0;
-        for a in 0..D {
-            if c[a] > 2 * self.grid_shape[a] {
-                return None;
-            }
-            id += (c[a] + 1) * self.pstrides[a];
-        }
-        Some(self.dval(id as u32))
-    }
-
     /// Whether lattice point `c` (doubled coordinates) is a node (D ≥ Δ, or
     /// the Δ = 0 point rule).
     pub fn is_node(&self, c: [usize; D]) -> bool {
@@ -340,16 +344,10 @@ impl<const D: usize> Lattice<D> {
         bit(&self.valid, id)
     }
 
-    /// D at a padded node id (a lower bound when saturated).
+    /// D at a padded node id, a lower bound within 1/256 cell.
     #[inline]
-    pub(super) fn dval(&self, id: u32) -> f64 {
-        (self.d4[id as usize] as f64 * 0.25).sqrt()
-    }
-
-    /// D at a padded node id from the lookup table (f32 accuracy).
-    #[inline]
-    pub(super) fn dval_fast(&self, id: u32) -> f32 {
-        self.dtab[self.d4[id as usize] as usize]
+    pub(super) fn dval(&self, id: u32) -> f32 {
+        self.dq[id as usize] as f32 * (1.0 / 256.0)
     }
 
     #[inline]
@@ -399,25 +397,6 @@ impl<const D: usize> Lattice<D> {
         Some(id as u32)
     }
 
-    /// Node id of the lattice point nearest to `u` (clamped into the lattice).
-    #[inline]
-    pub(super) fn nearest_id(&self, u: &[f64; D]) -> u32 {
-        let mut id = 0usize;
-        for a in 0..D {
-            let c = (u[a] * 2.0)
-                .round()
-                .clamp(0.0, (2 * self.grid_shape[a]) as f64);
-            id += (c as usize + 1) * self.pstrides[a];
-        }
-        id as u32
-    }
-
-    /// Whether integer vertex `(x, y)` is a convex obstacle corner (2D).
-    #[inline]
-    pub(super) fn is_corner(&self, x: usize, y: usize) -> bool {
-        bit(&self.corners[x * self.corner_words..], y)
-    }
-
     /// Bits `y0..y0+64` of corner column `x` (2D).
     #[inline]
     pub(super) fn corner_window(&self, x: usize, y0: usize) -> u64 {
@@ -428,6 +407,91 @@ impl<const D: usize> Lattice<D> {
         } else {
             (v[w] >> s) | (v[w + 1] << (64 - s))
         }
+    }
+
+    /// Line index and position of node coordinates `c` for axis `a`.
+    #[inline]
+    pub(super) fn line_of(&self, c: &[usize; D], a: usize) -> usize {
+        let mut l = 0;
+        for b in 0..D {
+            if b != a {
+                l = l * self.pshape[b] + c[b];
+            }
+        }
+        l
+    }
+
+    fn build_stops(&mut self) {
+        let rules = super::rules::<D>();
+        let nb = rules.n;
+        let lin: Vec<isize> = (0..nb)
+            .map(|k| {
+                (0..D)
+                    .map(|b| rules.off[k][b] as isize * self.pstrides[b] as isize)
+                    .sum()
+            })
+            .collect();
+        let mut stops = Vec::with_capacity(2 * D);
+        let mut words = Vec::with_capacity(D);
+        for a in 0..D {
+            let n = self.pshape[a];
+            let lw = (n + OFF).div_ceil(64) + 2;
+            let nlines = self.plen / n;
+            let (pshape, pstrides) = (self.pshape, self.pstrides);
+            let (valid, interior) = (&self.valid, &self.interior);
+            let mut dirs = [0usize; 2];
+            for (j, sgn) in [-1i32, 1].into_iter().enumerate() {
+                let mut o = [0i32; D];
+                o[a] = sgn;
+                dirs[j] = Rules::<D>::idx(&o).unwrap();
+            }
+            let mut neg = vec![0u64; nlines * lw];
+            let mut pos = vec![0u64; nlines * lw];
+            neg.par_chunks_mut(lw)
+                .zip(pos.par_chunks_mut(lw))
+                .enumerate()
+                .for_each_init(Memo::default, |memo, (l, (ln, lp))| {
+                    let mut rest = l;
+                    let mut base = 0usize;
+                    for b in (0..D).rev() {
+                        if b != a {
+                            let cb = rest % pshape[b];
+                            rest /= pshape[b];
+                            base += cb * pstrides[b];
+                        }
+                    }
+                    for k in 0..n {
+                        let id = base + k * pstrides[a];
+                        let i = k + OFF;
+                        let (w, bitm) = (i >> 6, 1u64 << (i & 63));
+                        if !bit(valid, id) {
+                            ln[w] |= bitm;
+                            lp[w] |= bitm;
+                            continue;
+                        }
+                        if bit(interior, id) {
+                            continue;
+                        }
+                        let mut pat = 0u32;
+                        for (kk, &o) in lin.iter().enumerate() {
+                            if bit(valid, (id as isize + o) as usize) {
+                                pat |= 1 << kk;
+                            }
+                        }
+                        if rules.forced(memo, pat, dirs[0]) {
+                            ln[w] |= bitm;
+                        }
+                        if rules.forced(memo, pat, dirs[1]) {
+                            lp[w] |= bitm;
+                        }
+                    }
+                });
+            stops.push(neg);
+            stops.push(pos);
+            words.push(lw);
+        }
+        self.stops = stops;
+        self.line_words = words;
     }
 
     fn build_corners(&mut self, g: &Grid<D>) {

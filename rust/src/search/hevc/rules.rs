@@ -265,21 +265,11 @@ impl<const D: usize> Rules<D> {
 }
 
 /// Direct-mapped cache of 3D successor masks keyed by (pattern, direction).
-#[derive(Debug)]
+#[derive(Debug, Default)]
 pub(super) struct Memo {
     keys: Vec<u32>,
     vals: Vec<u32>,
     pub misses: u64,
-}
-
-impl Default for Memo {
-    fn default() -> Self {
-        Self {
-            keys: Vec::new(),
-            vals: Vec::new(),
-            misses: 0,
-        }
-    }
 }
 
 const MEMO_BITS: u32 = 16;

@@ -23,12 +23,28 @@ const NONE: u32 = u32::MAX;
 pub(super) struct Rec {
     pub node: u32,
     pub parent: u32,
+    /// Cost-to-come (exact once settled).
     pub g: f64,
+    /// Cost-to-come without the last link's clearance penalty.
+    pub glb: f64,
     /// Arrival directions seen (bit per neighbourhood index, or `ALL`).
     pub dirs: u32,
     /// Arrival directions already expanded.
     pub done: u32,
+    /// Best certified predecessor (a jump segment, or a verified shortcut)
+    /// and its cost without the link penalty: the fallback when an assumed
+    /// shortcut fails its line of sight.
+    pub alt: u32,
+    pub galt: f64,
+    /// `UNVERIFIED` / `PEN_PENDING`.
+    pub flags: u8,
 }
+
+/// The link `parent → node` is an assumed shortcut whose line of sight is
+/// checked when the node is popped (Lazy Theta*).
+const UNVERIFIED: u8 = 1;
+/// The link's clearance penalty is not yet in `g` (added when popped).
+const PEN_PENDING: u8 = 2;
 
 /// Node id → slot map: dense with generation tags for moderate lattices, a
 /// hash table for huge (3D) ones.
@@ -128,8 +144,12 @@ impl Scratch {
             node,
             parent: NONE,
             g: f64::INFINITY,
+            glb: f64::INFINITY,
             dirs: 0,
             done: 0,
+            alt: NONE,
+            galt: f64::INFINITY,
+            flags: 0,
         });
         self.pos.push(NOT_IN_HEAP);
         s
@@ -204,7 +224,7 @@ impl<const D: usize> Cost<'_, D> {
     /// Soft-band shortfall at a lattice node.
     #[inline]
     pub fn node_pen(&self, id: u32) -> f64 {
-        (self.top - self.lat.dval(id)).max(0.0)
+        (self.top - self.lat.dval(id) as f64).max(0.0)
     }
 
     /// ∫ max(0, Δ + band − D) ds along `a → b`: samples every ≤ 1 cell, D
@@ -220,15 +240,23 @@ impl<const D: usize> Cost<'_, D> {
         let top = self.top as f32;
         // |x − nearest lattice node| ≤ √D / 4
         let slack = (D as f32).sqrt() * 0.25;
+        let mut step = [0.0; D];
+        let mut x0 = [0.0; D];
+        for i in 0..D {
+            // doubled coordinates, shifted by the padding ring and ½ for rounding
+            step[i] = 2.0 * (b[i] - a[i]) / n as f64;
+            x0[i] = 2.0 * a[i] + 0.5 * step[i] + 1.5;
+        }
+        let strides = self.lat.pstrides;
         let mut acc = 0.0f32;
         let mut k = 0usize;
         while k < n {
-            let t = (k as f64 + 0.5) / n as f64;
-            let mut x = [0.0; D];
+            let kf = k as f64;
+            let mut id = 0usize;
             for i in 0..D {
-                x[i] = a[i] + t * (b[i] - a[i]);
+                id += (x0[i] + kf * step[i]) as usize * strides[i];
             }
-            let dn = self.lat.dval_fast(self.lat.nearest_id(&x));
+            let dn = self.lat.dval(id as u32);
             let sf = top - dn;
             if sf > 0.0 {
                 acc += sf;
@@ -298,10 +326,25 @@ pub(super) struct Ctx<'a, const D: usize> {
     pub term_radius: f64,
 }
 
+/// Whether `c` continues the ray `a → b` beyond `b` (same direction).
+#[inline]
+fn collinear<const D: usize>(a: &[f64; D], b: &[f64; D], c: &[f64; D]) -> bool {
+    let mut uv = 0.0;
+    let mut uu = 0.0;
+    let mut vv = 0.0;
+    for i in 0..D {
+        let u = b[i] - a[i];
+        let v = c[i] - b[i];
+        uv += u * v;
+        uu += u * u;
+        vv += v * v;
+    }
+    uu > 0.0 && vv > 0.0 && (uv * uv - uu * vv).abs() <= 1e-12 * uu * vv && uv > 0.0
+}
+
 /// Search counters beyond [`Stats`].
 #[derive(Debug, Clone, Copy, Default)]
 pub(super) struct Counters {
-    pub reopened: u64,
     pub dir_reexpansions: u64,
 }
 
@@ -386,60 +429,64 @@ impl<const D: usize> Ctx<'_, D> {
     }
 
     /// Jump point `j` reached from slot `u` by a jump in direction `m`.
-    fn generate(
-        &self,
-        sc: &mut Scratch,
-        stats: &mut Stats,
-        cnt: &mut Counters,
-        j: u32,
-        u: u32,
-        m: usize,
-    ) {
+    /// Costs are lower bounds here (no clearance penalty) and a shortcut
+    /// through `parent(u)` is assumed visible; both are settled when `j` is
+    /// popped ([`Ctx::settle`]).
+    fn generate(&self, sc: &mut Scratch, cnt: &mut Counters, j: u32, u: u32, m: usize) {
         let slot = sc.slot(j);
         let pj = self.lat.point(j);
         let ru = sc.recs[u as usize];
         let pu = self.pt(sc, u);
-        let gj = sc.recs[slot as usize].g;
-        let beta = self.cost.w.beta;
-        // Clearance penalties are computed only for candidates that can
-        // still win on their lower bound.
-        let mut c1 = ru.g + self.cost.edge_lb(self.prev_pt(sc, u).as_ref(), &pu, &pj);
-        if beta > 0.0 && c1 < gj {
-            c1 += beta * self.cost.seg_pen(&pu, &pj);
-        }
-        let mut best = (c1, u);
+        let c1 = ru.g + self.cost.edge_lb(self.prev_pt(sc, u).as_ref(), &pu, &pj);
+        let mut best = (c1, u, 0u8);
         if u != START {
             let par = ru.parent;
             let ppar = self.pt(sc, par);
-            let mut c2 = sc.recs[par as usize].g
+            let c2 = sc.recs[par as usize].g
                 + self
                     .cost
                     .edge_lb(self.prev_pt(sc, par).as_ref(), &ppar, &pj);
-            if beta > 0.0 && c2 < best.0 && c2 < gj {
-                c2 += beta * self.cost.seg_pen(&ppar, &pj);
-            }
-            if c2 < best.0 && c2 < gj {
-                stats.los_checks += 1;
-                if line_of_sight(self.g, &ppar, &pj, self.delta) {
-                    best = (c2, par);
-                }
+            if c2 < c1 {
+                // A jump continuing the parent's direction needs no check:
+                // two collinear certified segments through a valid node.
+                let f = if collinear(&ppar, &pu, &pj) {
+                    0
+                } else {
+                    UNVERIFIED
+                };
+                best = (c2, par, f);
             }
         }
+        let pen = if self.cost.w.beta > 0.0 {
+            PEN_PENDING
+        } else {
+            0
+        };
         let bitm = 1u32 << m;
         let rec = &mut sc.recs[slot as usize];
-        if best.0 < gj - 1e-12 * (1.0 + best.0) {
-            rec.g = best.0;
-            rec.parent = best.1;
-            rec.dirs |= bitm;
-            if rec.done != 0 {
-                rec.done = 0;
-                cnt.reopened += 1;
+        // Expanded records keep their cost (Theta*: no reopening, which with
+        // lazily settled costs would let an optimistic bound reopen a node
+        // forever); a new arrival direction still re-queues them.
+        if rec.done == 0 {
+            if c1 < rec.galt {
+                rec.galt = c1;
+                rec.alt = u;
             }
-            self.push(sc, slot);
-            if self.targets.contains(j) {
-                self.relax_goal(sc, stats, slot, true);
+            if best.0 < rec.glb - 1e-12 * (1.0 + best.0) {
+                if rec.flags & UNVERIFIED == 0 && rec.parent != NONE && rec.glb < rec.galt {
+                    rec.galt = rec.glb;
+                    rec.alt = rec.parent;
+                }
+                rec.g = best.0;
+                rec.glb = best.0;
+                rec.parent = best.1;
+                rec.flags = best.2 | pen;
+                rec.dirs |= bitm;
+                self.push(sc, slot);
+                return;
             }
-        } else if rec.dirs & bitm == 0 {
+        }
+        if rec.dirs & bitm == 0 {
             rec.dirs |= bitm;
             if rec.done != 0 {
                 cnt.dir_reexpansions += 1;
@@ -448,6 +495,41 @@ impl<const D: usize> Ctx<'_, D> {
                 self.push(sc, slot);
             }
         }
+    }
+
+    /// Settles a popped record: checks an assumed shortcut (falling back to
+    /// the best jump-segment predecessor) and adds the pending clearance
+    /// penalty. Returns whether its cost rose (then it is re-queued).
+    fn settle(&self, sc: &mut Scratch, stats: &mut Stats, u: u32) -> bool {
+        let mut r = sc.recs[u as usize];
+        if r.flags == 0 {
+            return false;
+        }
+        let p = self.pt(sc, u);
+        let mut rose = false;
+        if r.flags & UNVERIFIED != 0 {
+            stats.los_checks += 1;
+            let pp = self.pt(sc, r.parent);
+            if !line_of_sight(self.g, &p, &pp, self.delta) {
+                r.parent = r.alt;
+                r.g = r.galt;
+                r.glb = r.galt;
+                rose = true;
+            }
+        }
+        if r.flags & PEN_PENDING != 0 {
+            let pen = self.cost.w.beta * self.cost.seg_pen(&self.pt(sc, r.parent), &p);
+            if pen > 0.0 {
+                r.g = r.glb + pen;
+                rose = true;
+            }
+        }
+        r.flags = 0;
+        sc.recs[u as usize] = r;
+        if rose {
+            self.push(sc, u);
+        }
+        rose
     }
 
     /// Runs the search with successor generator `exp`. `Ok(None)` when the
@@ -468,23 +550,32 @@ impl<const D: usize> Ctx<'_, D> {
         for &s in &self.seeds {
             let slot = sc.slot(s);
             let p = self.lat.point(s);
-            let c = self.cost.edge(None, &self.start, &p);
+            let c = self.cost.edge_lb(None, &self.start, &p);
+            let pen = if self.cost.w.beta > 0.0 {
+                PEN_PENDING
+            } else {
+                0
+            };
             let r = &mut sc.recs[slot as usize];
             r.dirs |= ALL;
-            if c < r.g {
+            if c < r.glb {
                 r.g = c;
+                r.glb = c;
                 r.parent = START;
+                r.galt = c;
+                r.alt = START;
+                r.flags = pen;
             }
             self.push(sc, slot);
-            if self.targets.contains(s) {
-                self.relax_goal(sc, stats, slot, true);
-            }
         }
         stats.generated += self.seeds.len() as u64;
         while let Some(top) = sc.heap.pop(&mut sc.pos) {
             let u = node_of(top);
             if u == GOAL {
                 return Ok(Some(self.reconstruct(sc)));
+            }
+            if self.settle(sc, stats, u) {
+                continue;
             }
             budget.check(stats.expanded)?;
             stats.expanded += 1;
@@ -495,9 +586,10 @@ impl<const D: usize> Ctx<'_, D> {
                 continue;
             }
             let x = r.node;
-            if self.term_radius > 0.0
+            if self.targets.contains(x) {
+                self.relax_goal(sc, stats, u, true);
+            } else if self.term_radius > 0.0
                 && dist(&self.lat.point(x), &self.goal) <= self.term_radius
-                && !self.targets.contains(x)
             {
                 self.relax_goal(sc, stats, u, false);
             }
@@ -508,7 +600,7 @@ impl<const D: usize> Ctx<'_, D> {
                 sm &= sm - 1;
                 if let Some(j) = exp.jump(x, m) {
                     stats.generated += 1;
-                    self.generate(sc, stats, cnt, j, u, m);
+                    self.generate(sc, cnt, j, u, m);
                 }
             }
         }
