@@ -29,7 +29,7 @@ test: build
 
 # Benchmarks: criterion (Rust) and the package's own comparison suites.
 bench: build
-	cargo bench --bench edt --bench clearance --bench search -- --quick
+	cargo bench --bench edt --bench clearance --bench search --bench hevc -- --quick
 	$(VPY) -m pytest benches -q --benchmark-enable --benchmark-only
 	$(VENV)/bin/hevc-otpa bench all
 

@@ -18,7 +18,7 @@ import brute
 import hevc_otpa as ho
 from hevc_otpa.maps import load_scen, street_map, street_maps
 
-METHODS = ["astar", "theta*", "lazy-theta*"]
+METHODS = ["hevc", "astar", "theta*", "lazy-theta*"]
 
 
 def _queries(name, every):
@@ -115,6 +115,22 @@ def test_3d_paths_delta_safe(delta_cells):
                     assert not np.any(g.occupied[tuple(cells[inside].T)])
 
 
+@pytest.mark.parametrize("density", ["sparse", "moderate", "dense"])
+@pytest.mark.parametrize("delta_cells", [0.0, 0.5, 1.0, 2.0])
+def test_hevc_complete_relative_to_astar(density, delta_cells):
+    """Whenever the Δ-constrained A* finds a path, HEVC finds one too."""
+    occ = ho.maps.random_map(density, (40, 36), seed=11)
+    g = ho.OccupancyGrid(occ, 1.0)
+    starts, goals = ho.maps.random_queries(g, 8, clearance=delta_cells, seed=5)
+    for a, b in zip(starts, goals, strict=True):
+        try:
+            ho.plan(g, a, b, method="astar", clearance=delta_cells)
+        except ho.NoPathError:
+            continue
+        r = ho.plan(g, a, b, method="hevc", clearance=delta_cells)
+        assert brute.path_min_clearance(g, r.path) >= delta_cells - 1e-9
+
+
 @pytest.mark.parametrize(("method", "ref"), [("astar", "astar"), ("theta*", "theta_star")])
 def test_rust_agrees_with_reference(method, ref):
     for name in ["Berlin_0_256", "Milan_2_256"]:
@@ -159,9 +175,14 @@ def test_no_path_and_limits(method):
     g = _walled()
     with pytest.raises(ho.NoPathError, match="not reachable"):
         ho.plan(g, [1.0, 1.0], [9.0, 9.0], method=method)
-    g2 = ho.OccupancyGrid(np.zeros((60, 60), bool), 0.5)
-    with pytest.raises(ho.SearchLimitError, match="max_expansions = 5"):
-        ho.plan(g2, [0.5, 0.5], [29.0, 29.0], method=method, max_expansions=5)
+    comb = np.zeros((60, 60), bool)  # a serpentine: every route needs many turns
+    for k, x in enumerate(range(5, 60, 6)):
+        comb[x, 0:52] = True if k % 2 == 0 else False
+        if k % 2:
+            comb[x, 8:60] = True
+    g2 = ho.OccupancyGrid(comb, 0.5)
+    with pytest.raises(ho.SearchLimitError, match="max_expansions = 3"):
+        ho.plan(g2, [0.5, 0.5], [28.75, 29.75], method=method, max_expansions=3)
     assert issubclass(ho.SearchLimitError, ho.PlanningError)
     many = ho.plan_many(
         g, [[1.0, 1.0], [1.0, 1.0]], [[9.0, 9.0], [4.0, 4.0]], method=method, errors="none"
