@@ -3,11 +3,10 @@
 //! optimal lengths.
 
 use super::graph::{octile, CellGraph};
-use super::{validate, Budget, Plan, Query, Stats, Workspace};
-use crate::clearance::point_clearance;
-use crate::error::{invalid, Error, Result};
+use super::{check_endpoint, validate, Budget, Plan, Query, Stats, Workspace};
+use crate::error::{Error, Result};
 use crate::grid::Grid;
-use crate::los::{line_of_sight, point_valid_zero};
+use crate::los::line_of_sight;
 
 /// Checks that a start/goal point is safe and that it connects to the centre
 /// of its cell; returns that cell's id.
@@ -19,21 +18,8 @@ pub(crate) fn endpoint_node<const D: usize>(
 ) -> Result<usize> {
     let g = graph.grid;
     let delta = graph.delta;
+    check_endpoint(g, name, u, delta)?;
     let world = g.to_world(u);
-    if delta > 0.0 {
-        let d = point_clearance(g, u, delta).0;
-        if d < delta {
-            return Err(invalid(format!(
-                "{name} {world:?} is blocked: its clearance {:.6} m is below the margin {:.6} m",
-                d * g.resolution(),
-                delta * g.resolution()
-            )));
-        }
-    } else if !point_valid_zero(g, u) {
-        return Err(invalid(format!(
-            "{name} {world:?} is blocked (inside or pinched between occupied cells)"
-        )));
-    }
     let c = g.cell_containing(u);
     let k = g.index(c);
     let centre = Grid::<D>::centre(c);

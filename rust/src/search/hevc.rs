@@ -163,11 +163,10 @@ pub use lattice::Lattice;
 use self::jump::{Full, Jps2, JpsN, Targets};
 use self::rules::Rules;
 use self::search::{Cost, Counters, Ctx, Scratch};
-use super::{dist, validate, Budget, Plan, Query, Stats, Workspace};
-use crate::clearance::point_clearance;
+use super::{check_endpoint, dist, validate, Budget, Plan, Query, Stats, Workspace};
 use crate::error::{invalid, Error, Result};
 use crate::grid::Grid;
-use crate::los::{line_of_sight, point_valid_zero};
+use crate::los::line_of_sight;
 
 /// Δ-offset termination radius (cells): expanded nodes this close to the goal
 /// try a direct, certified connection to it.
@@ -276,26 +275,6 @@ fn rules<const D: usize>() -> &'static Rules<D> {
     };
     any.downcast_ref::<Rules<D>>()
         .expect("rules of dimension D")
-}
-
-/// Checks that an endpoint is Δ-safe (like `astar::endpoint_node`).
-fn check_endpoint<const D: usize>(g: &Grid<D>, name: &str, u: &[f64; D], delta: f64) -> Result<()> {
-    let world = g.to_world(u);
-    if delta > 0.0 {
-        let d = point_clearance(g, u, delta).0;
-        if d < delta {
-            return Err(invalid(format!(
-                "{name} {world:?} is blocked: its clearance {:.6} m is below the margin {:.6} m",
-                d * g.resolution(),
-                delta * g.resolution()
-            )));
-        }
-    } else if !point_valid_zero(g, u) {
-        return Err(invalid(format!(
-            "{name} {world:?} is blocked (inside or pinched between occupied cells)"
-        )));
-    }
-    Ok(())
 }
 
 /// Lattice nodes an endpoint connects to: itself when it is a lattice node,

@@ -14,8 +14,10 @@ pub mod visgraph;
 
 use std::time::Instant;
 
+use crate::clearance::point_clearance;
 use crate::error::{invalid, Error, Result};
 use crate::grid::Grid;
+use crate::los::point_valid_zero;
 
 /// Search limits. `None` means unlimited.
 #[derive(Debug, Clone, Copy, Default)]
@@ -108,6 +110,32 @@ pub fn validate<const D: usize>(g: &Grid<D>, q: &Query<D>) -> Result<()> {
                 "timeout must be finite and > 0 seconds, got {t}"
             )));
         }
+    }
+    Ok(())
+}
+
+/// Errors unless the start/goal point `u` (cell units) is Δ-safe: D ≥ Δ for
+/// Δ > 0, or not inside O and not a pinch for Δ = 0. `name` goes in the message.
+pub fn check_endpoint<const D: usize>(
+    g: &Grid<D>,
+    name: &str,
+    u: &[f64; D],
+    delta: f64,
+) -> Result<()> {
+    let world = g.to_world(u);
+    if delta > 0.0 {
+        let d = point_clearance(g, u, delta).0;
+        if d < delta {
+            return Err(invalid(format!(
+                "{name} {world:?} is blocked: its clearance {:.6} m is below the margin {:.6} m",
+                d * g.resolution(),
+                delta * g.resolution()
+            )));
+        }
+    } else if !point_valid_zero(g, u) {
+        return Err(invalid(format!(
+            "{name} {world:?} is blocked (inside or pinched between occupied cells)"
+        )));
     }
     Ok(())
 }
