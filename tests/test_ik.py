@@ -11,6 +11,7 @@ import pytest
 
 from hevc_otpa.ik import REASONS, IKConfig, IKResult, solve_ik
 from hevc_otpa.robot import Robot
+from robots import CONTINUOUS_URDF
 
 N_TARGETS = 100
 
@@ -200,25 +201,6 @@ def test_wide_range_joints_unwrapped_toward_seed(ur5):
                 alt = res.q[j] + 2 * math.pi * k
                 if ur5.lower[j] <= alt <= ur5.upper[j]:
                     assert abs(res.q[j] - seed[j]) <= abs(alt - seed[j]) + 1e-9
-
-
-CONTINUOUS_URDF = """<?xml version="1.0"?>
-<robot name="cont">
-  <link name="base"/>
-  <link name="l1"><inertial><origin xyz="0.25 0 0"/><mass value="1"/>
-    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
-  <link name="l2"><inertial><origin xyz="0.2 0 0"/><mass value="1"/>
-    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
-  <link name="tip"/>
-  <joint name="j1" type="continuous"><parent link="base"/><child link="l1"/>
-    <origin xyz="0 0 0.1"/><axis xyz="0 0 1"/><limit effort="5" velocity="2"/></joint>
-  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
-    <origin xyz="0.5 0 0"/><axis xyz="0 1 0"/>
-    <limit effort="4" velocity="3" lower="-2" upper="2"/></joint>
-  <joint name="tipj" type="fixed"><parent link="l2"/><child link="tip"/>
-    <origin xyz="0.4 0 0"/></joint>
-</robot>
-"""
 
 
 def test_continuous_joint_robot_unwrapped(tmp_path):

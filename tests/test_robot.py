@@ -12,6 +12,7 @@ import pinocchio as pin
 import pytest
 
 from hevc_otpa.robot import Robot, RobotDataNotFoundError, example_robot_data_dir
+from robots import CONTINUOUS_URDF
 
 PANDA_READY = [0.0, -math.pi / 4, 0.0, -3 * math.pi / 4, 0.0, math.pi / 2, math.pi / 4]
 UR_HOME = [0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0]
@@ -238,25 +239,6 @@ def test_unknown_ee_frame(panda):
         Robot.from_urdf(panda.urdf_path, ee_frame="nope", load_geometry=False)
     with pytest.raises(FileNotFoundError, match="path"):
         Robot.from_urdf("/nonexistent/robot.urdf")
-
-
-CONTINUOUS_URDF = """<?xml version="1.0"?>
-<robot name="cont">
-  <link name="base"/>
-  <link name="l1"><inertial><origin xyz="0.25 0 0"/><mass value="1"/>
-    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
-  <link name="l2"><inertial><origin xyz="0.2 0 0"/><mass value="1"/>
-    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
-  <link name="tip"/>
-  <joint name="j1" type="continuous"><parent link="base"/><child link="l1"/>
-    <origin xyz="0 0 0.1"/><axis xyz="0 0 1"/><limit effort="5" velocity="2"/></joint>
-  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
-    <origin xyz="0.5 0 0"/><axis xyz="0 1 0"/>
-    <limit effort="4" velocity="3" lower="-2" upper="2"/></joint>
-  <joint name="tipj" type="fixed"><parent link="l2"/><child link="tip"/>
-    <origin xyz="0.4 0 0"/></joint>
-</robot>
-"""
 
 
 def test_continuous_joints_converted_or_rejected(tmp_path):

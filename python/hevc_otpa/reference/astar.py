@@ -28,6 +28,7 @@ from itertools import product
 
 import numpy as np
 
+from .. import metrics
 from ..errors import InvalidInputError, NoPathError, SearchLimitError
 from ..result import PlanResult
 from . import geometry as geo
@@ -338,17 +339,6 @@ def full_path(space: SearchSpace, centres: list) -> np.ndarray:
     return np.asarray(points, dtype=float)
 
 
-def turn_total(path: np.ndarray) -> float:
-    """Sum of absolute turn angles at interior waypoints, radians."""
-    d = np.diff(path, axis=0)
-    norms = np.linalg.norm(d, axis=1)
-    d = d[norms > 0] / norms[norms > 0, None]
-    if len(d) < 2:
-        return 0.0
-    cos = np.clip(np.sum(d[:-1] * d[1:], axis=1), -1.0, 1.0)
-    return float(np.sum(np.arccos(cos)))
-
-
 def make_result(
     space: SearchSpace,
     cells_path: np.ndarray,
@@ -375,7 +365,8 @@ def make_result(
         clearance=clearance,
         nodes_generated=generated,
         los_checks=space.los_checks,
-        turn_total=turn_total(world),
+        turn_total=metrics.turn_total(world),
+        curvature_var=metrics.curvature_var(world),
     )
 
 

@@ -33,42 +33,6 @@ pub struct OpenList {
 }
 
 impl OpenList {
-    /// Builds a heap from arbitrary keys in O(n).
-    pub fn from_vec(&mut self, v: &mut Vec<u128>) {
-        std::mem::swap(&mut self.v, v);
-        let n = self.v.len();
-        if n > 1 {
-            for i in (0..=(n - 2) / 4).rev() {
-                self.sift_down(i);
-            }
-        }
-    }
-    fn sift_down(&mut self, mut i: usize) {
-        let n = self.v.len();
-        let x = self.v[i];
-        loop {
-            let c = 4 * i + 1;
-            if c >= n {
-                break;
-            }
-            let mut m = c;
-            for j in c + 1..(c + 4).min(n) {
-                if self.v[j] < self.v[m] {
-                    m = j;
-                }
-            }
-            if self.v[m] >= x {
-                break;
-            }
-            self.v[i] = self.v[m];
-            i = m;
-        }
-        self.v[i] = x;
-    }
-    /// Smallest key without removing it.
-    pub fn peek(&self) -> Option<u128> {
-        self.v.first().copied()
-    }
     /// Removes every entry (keeps the allocation).
     pub fn clear(&mut self) {
         self.v.clear();
@@ -101,31 +65,35 @@ impl OpenList {
     pub fn pop(&mut self) -> Option<u128> {
         let top = *self.v.first()?;
         let last = self.v.pop().unwrap();
-        let n = self.v.len();
-        if n == 0 {
-            return Some(top);
+        if !self.v.is_empty() {
+            self.v[0] = last;
+            self.sift_down(0);
         }
-        let mut i = 0;
+        Some(top)
+    }
+    /// Moves the key at `i` down to its place.
+    #[inline]
+    fn sift_down(&mut self, mut i: usize) {
+        let n = self.v.len();
+        let x = self.v[i];
         loop {
             let c = 4 * i + 1;
             if c >= n {
                 break;
             }
             let mut m = c;
-            let end = (c + 4).min(n);
-            for j in c + 1..end {
+            for j in c + 1..(c + 4).min(n) {
                 if self.v[j] < self.v[m] {
                     m = j;
                 }
             }
-            if self.v[m] >= last {
+            if self.v[m] >= x {
                 break;
             }
             self.v[i] = self.v[m];
             i = m;
         }
-        self.v[i] = last;
-        Some(top)
+        self.v[i] = x;
     }
 }
 
