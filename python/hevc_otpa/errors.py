@@ -30,3 +30,36 @@ class NoPathError(PlanningError):
 
 class SearchLimitError(NoPathError):
     """The search hit ``max_expansions`` or ``timeout`` before finding a path."""
+
+
+class SmoothingError(PlanningError):
+    """The smoothing QP could not produce a certified Δ-safe smooth path.
+
+    ``partial`` holds the unsmoothed (still certified) joint path when
+    available; the message says what failed (QP status, SQP iterations).
+    """
+
+    stage = "smoothing"
+
+
+class RetimingError(PlanningError):
+    """The path cannot be time-parameterised within the limits.
+
+    ``constraint`` names the limit that made it infeasible (``"velocity"``,
+    ``"acceleration"``, ``"torque"``, ``"solver"``) and ``index`` the path
+    grid point (or sample) where it happened, when known.
+    """
+
+    stage = "retiming"
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        constraint: str | None = None,
+        index: int | None = None,
+        partial: object | None = None,
+    ):
+        super().__init__(message, partial=partial)
+        self.constraint = constraint
+        self.index = index

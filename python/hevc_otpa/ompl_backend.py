@@ -241,6 +241,9 @@ def plan_joint_path(
     t1 = time.perf_counter()
     status = ss.solve(ob.timedPlannerTerminationCondition(float(time_limit)))
     stats["plan_s"] = time.perf_counter() - t1
+    pdata = ob.PlannerData(si)
+    p.getPlannerData(pdata)
+    stats["vertices"] = int(pdata.numVertices())
     status_s = status.asString() if hasattr(status, "asString") else str(status)
     if not ss.haveExactSolutionPath():
         raise OMPLPlanningError(

@@ -3,9 +3,13 @@
 Methods: ``"hevc"`` (the paper's hybrid-expansion planner over the half-cell
 lattice, see ``rust/src/search/hevc.rs``), ``"astar"`` (8/26-connected,
 MovingAI rules), ``"theta*"``, ``"lazy-theta*"`` and ``"visgraph"`` (exact
-any-angle shortest paths, 2D, Δ = 0). Every returned path is Δ-safe,
-certified exactly by the core, and its ``min_clearance`` is the exact minimum
-of D over the path.
+any-angle shortest paths, 2D, Δ = 0) run in the Rust core;
+``"hybrid-astar"`` (Hybrid A* over (x, y, heading) with a minimum turning
+radius, 2D, Rust core, :mod:`hevc_otpa.hybrid`) and ``"rrt*"`` /
+``"rrt-connect"`` (OMPL with our certified checks, :mod:`hevc_otpa.sampling`)
+are the paper's other baselines. Every returned path is Δ-safe, certified
+exactly by the core, and its ``min_clearance`` is the exact minimum of D over
+the path.
 """
 
 from __future__ import annotations
@@ -22,8 +26,10 @@ from .result import PlanResult
 
 __all__ = ["METHODS", "Weights", "plan", "plan_many"]
 
-#: planners implemented in the Rust core
-METHODS = ("hevc", "astar", "theta*", "lazy-theta*", "visgraph")
+#: planners implemented in the Rust core's grid search
+CORE_METHODS = ("hevc", "astar", "theta*", "lazy-theta*", "visgraph")
+#: every method ``plan`` accepts
+METHODS = (*CORE_METHODS, "hybrid-astar", "rrt*", "rrt-connect")
 
 _DEFAULT = hevc_default_weights()
 
@@ -111,6 +117,7 @@ def plan(
     weights: Weights | None = None,
     max_expansions: int | None = None,
     timeout: float | None = None,
+    **options,
 ) -> PlanResult:
     """Plan a Δ-safe path from ``start`` to ``goal`` (world metres, (d,)).
 
@@ -127,6 +134,14 @@ def plan(
         Cost weights (HEVC only; default ``Weights()``).
     max_expansions, timeout : optional
         Search limits (expansions; seconds). Hitting one raises ``SearchLimitError``.
+        For ``"rrt*"`` / ``"rrt-connect"`` ``timeout`` is the planning budget
+        (RRT* refines until it runs out) and a failure is ``NoPathError``.
+    **options
+        Method-specific: ``"hybrid-astar"`` takes ``start_heading``,
+        ``goal_heading``, ``turning_radius``, ``step``, ``heading_bins``,
+        ``reverse`` (:func:`hevc_otpa.hybrid.hybrid_astar`); ``"rrt*"`` /
+        ``"rrt-connect"`` take ``seed``, ``max_range``, ``simplify``
+        (:func:`hevc_otpa.sampling.plan_rrt`).
 
     Raises
     ------
@@ -136,8 +151,33 @@ def plan(
         No Δ-safe path exists (``SearchLimitError`` when a limit was hit).
     """
     clearance = _check(grid, method, clearance)
+    if method == "hybrid-astar":
+        from .hybrid import hybrid_astar
+
+        if weights is not None:
+            raise InvalidInputError("weights apply to method='hevc' only")
+        return hybrid_astar(
+            grid,
+            start,
+            goal,
+            clearance,
+            max_expansions=max_expansions,
+            timeout=timeout,
+            **options,
+        )
     s = _point(start, grid.ndim, "start")
     g = _point(goal, grid.ndim, "goal")
+    if method in ("rrt*", "rrt-connect"):
+        from .sampling import plan_rrt
+
+        if weights is not None or max_expansions is not None:
+            raise InvalidInputError(f"{method} takes timeout (seconds), not weights/max_expansions")
+        # endpoint validity with the same checks and messages as the core planners
+        grid._core.plan("astar", s, s, clearance, 1, None, None)
+        grid._core.plan("astar", g, g, clearance, 1, None, None)
+        return plan_rrt(grid, s, g, clearance, method, timeout=timeout, **options)
+    if options:
+        raise InvalidInputError(f"unexpected options for method {method!r}: {sorted(options)}")
     raw = grid._core.plan(method, s, g, clearance, max_expansions, timeout, _weights(weights))
     return _result(grid, raw, method, clearance)
 
@@ -161,6 +201,10 @@ def plan_many(
     instance in their place).
     """
     clearance = _check(grid, method, clearance)
+    if method not in CORE_METHODS:
+        raise InvalidInputError(
+            f"plan_many runs the core planners {CORE_METHODS}; call plan() per query for {method!r}"
+        )
     if errors not in ("raise", "none", "return"):
         raise InvalidInputError(f"errors must be 'raise', 'none' or 'return', got {errors!r}")
     s = _points(starts, grid.ndim, "starts")
