@@ -1,0 +1,614 @@
+"""Joint-space smoothing (paper §7, §11, §14.4): a cubic B-spline QP with
+linearised clearance constraints, solved by SQP and certified.
+
+Representation
+    A uniform cubic B-spline θ(s), s ∈ [0, S] (S = joint-space length of
+    the input path, rad), with control points C_0 … C_{n+2} for n spans.
+    It is C2 everywhere; the first and last three control points are the
+    start and goal, so the path starts and ends exactly there at rest
+    (θ' = θ'' = 0) — what the retiming stage wants. By the convex-hull
+    property, control points inside the joint limits keep the whole curve
+    inside them.
+
+QP (one per SQP iteration, Clarabel, sparse)
+    minimise ∫‖θ''(s)‖² ds (exact: θ'' is piecewise linear in s)
+    subject to the fixed end points, joint-limit and trust-region bounds on
+    the control points, and, at sample points s_j of every span and every
+    robot sphere i near an obstacle, the clearance linearised with the
+    configuration-clearance gradient:
+    d_i(θ_k(s_j)) + ∇d_i · (θ(s_j) − θ_k(s_j)) ≥ min(Δ + margin, d_i(θ_k(s_j))).
+    The right-hand side keeps the current iterate feasible, so the objective
+    never increases from one accepted iterate to the next.
+
+Certification (never sampled)
+    The curve is covered by chords. On a chord of parameter length h the
+    curve deviates from the chord by at most h²/8 · max|θ_j''| per joint
+    (θ'' is piecewise linear, so its maximum is at the breakpoints); a
+    sphere moves at most Σ_j ρ_ij δ_j for joint deviations δ (ρ: the
+    collision model's lever-arm bounds). Each chord is certified with
+    :meth:`Robot.certify_segment` at Δ + that bound (self-collision at
+    twice it), so every point of the curve is Δ-safe.
+
+A candidate that does not certify shrinks the trust region; when no
+smoothed candidate certifies, the start spline (if it certifies) or the
+unsmoothed, certified polyline as a rest-to-rest path is returned with a
+warning — never an unsafe path.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+import scipy.sparse as sp
+from toppra.interpolator import AbstractGeometricPath
+
+from .errors import InvalidInputError, SmoothingError
+
+__all__ = ["BSplinePath", "PolylinePath", "SmoothingInfo", "smooth", "certify_path"]
+
+
+def _basis(u: np.ndarray, order: int) -> np.ndarray:
+    """Uniform cubic B-spline basis (T, 4) at local parameters u ∈ [0, 1], d^order/du^order."""
+    u = np.asarray(u, dtype=np.float64)
+    if order == 0:
+        w = 1.0 - u
+        return (
+            np.stack([w**3, 3 * u**3 - 6 * u**2 + 4, -3 * u**3 + 3 * u**2 + 3 * u + 1, u**3], -1)
+            / 6
+        )
+    if order == 1:
+        return np.stack([-((1 - u) ** 2), 3 * u**2 - 4 * u, -3 * u**2 + 2 * u + 1, u**2], -1) / 2
+    if order == 2:
+        return np.stack([1 - u, 3 * u - 2, -3 * u + 1, u], -1)
+    raise ValueError("order must be 0, 1 or 2")
+
+
+class BSplinePath(AbstractGeometricPath):
+    """Uniform cubic B-spline joint path θ(s), s ∈ [0, ``length``] (rad).
+
+    ``control`` (n + 3, nq) control points for n spans. Evaluate with
+    ``path(s, order)`` → (nq,) or (T, nq); ``ss_waypoints`` (W,) gives, for
+    each waypoint of the path it was fitted to, the parameter of the closest
+    curve point (monotone).
+    """
+
+    def __init__(self, control: np.ndarray, length: float, ss_waypoints=None) -> None:
+        C = np.asarray(control, dtype=np.float64)
+        if C.ndim != 2 or C.shape[0] < 4:
+            raise InvalidInputError(f"control must be (n + 3, nq) with n >= 1, got {C.shape}")
+        self.control = C
+        self.n_spans = C.shape[0] - 3
+        self.length = float(length)
+        self.h = self.length / self.n_spans
+        self.ss_waypoints = None if ss_waypoints is None else np.asarray(ss_waypoints, float)
+
+    @property
+    def dof(self) -> int:
+        return int(self.control.shape[1])
+
+    @property
+    def path_interval(self) -> np.ndarray:
+        return np.array([0.0, self.length])
+
+    @property
+    def breakpoints(self) -> np.ndarray:
+        """Span boundaries (n + 1,) in s."""
+        return np.linspace(0.0, self.length, self.n_spans + 1)
+
+    def _locate(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        x = np.clip(s / self.h, 0.0, self.n_spans)
+        i = np.minimum(np.floor(x).astype(np.int64), self.n_spans - 1)
+        return i, x - i
+
+    def __call__(self, path_positions, order: int = 0) -> np.ndarray:
+        s = np.asarray(path_positions, dtype=np.float64)
+        scalar = s.ndim == 0
+        i, u = self._locate(np.atleast_1d(s))
+        B = _basis(u, order) / self.h**order  # (T, 4)
+        idx = i[:, None] + np.arange(4)[None]
+        out = np.einsum("tk,tkj->tj", B, self.control[idx])
+        return out[0] if scalar else out
+
+    def second_derivative_bound(self, s0: float, s1: float) -> np.ndarray:
+        """max over [s0, s1] of |θ_j''(s)| per joint (exact: θ'' is piecewise linear)."""
+        bp = self.breakpoints
+        inner = bp[(bp > s0) & (bp < s1)]
+        pts = np.concatenate([[s0], inner, [s1]])
+        return np.abs(self(pts, 2)).max(axis=0)
+
+    def energy(self) -> float:
+        """∫‖θ''(s)‖² ds over the whole path (exact)."""
+        C = self.control
+        d = C[:-2] - 2 * C[1:-1] + C[2:]  # per-span-boundary second differences
+        a, b = d[:-1], d[1:]
+        per_span = (np.sum(a * a, 1) + np.sum(a * b, 1) + np.sum(b * b, 1)) / 3.0
+        return float(per_span.sum() / self.h**3)
+
+
+class PolylinePath(AbstractGeometricPath):
+    """A certified joint polyline as a C1 rest-to-rest path: on each segment
+    θ = q_k + (q_{k+1} − q_k)(3σ² − 2σ³) with σ the local parameter, so the
+    robot stops at every waypoint. The smoothing fallback; s ∈ [0, S] with
+    S the polyline length (rad)."""
+
+    def __init__(self, waypoints: np.ndarray) -> None:
+        Q = np.asarray(waypoints, dtype=np.float64)
+        seg = np.linalg.norm(np.diff(Q, axis=0), axis=1)
+        keep = np.concatenate([[True], seg > 0])
+        self.q = Q[keep]
+        seg = seg[seg > 0]
+        if len(self.q) < 2:
+            raise InvalidInputError("the path has no motion (all waypoints equal)")
+        self.ss_waypoints = np.concatenate([[0.0], np.cumsum(seg)])
+        self.length = float(self.ss_waypoints[-1])
+
+    @property
+    def dof(self) -> int:
+        return int(self.q.shape[1])
+
+    @property
+    def path_interval(self) -> np.ndarray:
+        return np.array([0.0, self.length])
+
+    def __call__(self, path_positions, order: int = 0) -> np.ndarray:
+        s = np.asarray(path_positions, dtype=np.float64)
+        scalar = s.ndim == 0
+        s1 = np.clip(np.atleast_1d(s), 0.0, self.length)
+        k = np.clip(np.searchsorted(self.ss_waypoints, s1, side="right") - 1, 0, len(self.q) - 2)
+        L = self.ss_waypoints[k + 1] - self.ss_waypoints[k]
+        sig = (s1 - self.ss_waypoints[k]) / L
+        dq = self.q[k + 1] - self.q[k]
+        if order == 0:
+            out = self.q[k] + dq * (3 * sig**2 - 2 * sig**3)[:, None]
+        elif order == 1:
+            out = dq * ((6 * sig - 6 * sig**2) / L)[:, None]
+        elif order == 2:
+            out = dq * ((6 - 12 * sig) / L**2)[:, None]
+        else:
+            raise ValueError("order must be 0, 1 or 2")
+        return out[0] if scalar else out
+
+
+@dataclass
+class SmoothingInfo:
+    """What :func:`smooth` did: ``status`` ("smoothed", "start-spline",
+    "polyline"), SQP ``iterations`` (QPs solved), ``accepted`` steps,
+    ``qp_time`` and ``certify_time`` (s), ``energy_initial`` / ``energy``
+    (∫‖θ''‖² ds of the start spline and of the result), ``chords`` of the
+    final certificate and its largest chord deviation bound (m)."""
+
+    status: str
+    iterations: int = 0
+    accepted: int = 0
+    qp_time: float = 0.0
+    certify_time: float = 0.0
+    linearize_time: float = 0.0
+    total_time: float = 0.0
+    energy_initial: float = math.nan
+    energy: float = math.nan
+    chords: int = 0
+    max_deviation: float = 0.0
+    history: list[dict[str, Any]] = field(default_factory=list)
+
+
+@dataclass
+class Certificate:
+    safe: bool
+    chords: int
+    max_deviation: float
+    failed_at: float | None = None  # s of the first failing chord
+    reason: str = ""
+
+
+def _checker(robot: Any):
+    return robot._collision()
+
+
+def certify_path(
+    robot: Any,
+    path: BSplinePath,
+    grid: Any,
+    clearance: float,
+    *,
+    max_deviation: float = 0.003,
+    self_margin: float = 0.0,
+) -> Certificate:
+    """Certify every point of a B-spline path Δ-safe by a chord cover (module doc).
+
+    Chords are grown span by span while the deviation bound stays below
+    ``max_deviation`` (m); a span whose bound alone exceeds it is split.
+    """
+    chk = _checker(robot)
+    rho = chk.rho[chk.moving] if grid is not None else chk.rho
+    rho_all = chk.rho
+    if not (
+        np.all(path.control >= robot.lower - 1e-12) and np.all(path.control <= robot.upper + 1e-12)
+    ):
+        return Certificate(False, 0, 0.0, 0.0, "joint limits")
+    bp = path.breakpoints
+
+    def dev(s0: float, s1: float) -> tuple[float, float]:
+        d = (s1 - s0) ** 2 / 8.0 * path.second_derivative_bound(s0, s1)
+        e_env = float((rho @ d).max()) if len(rho) else 0.0
+        e_all = float((rho_all @ d).max()) if len(rho_all) else 0.0
+        return e_env, e_all
+
+    pieces: list[tuple[float, float, float, float]] = []
+    k = 0
+    n = path.n_spans
+    while k < n:
+        s0 = bp[k]
+        e_env, e_all = dev(s0, bp[k + 1])
+        if e_env > max_deviation:  # split this span
+            m = int(math.ceil(math.sqrt(e_env / max_deviation)))
+            sub = np.linspace(s0, bp[k + 1], m + 1)
+            for a, b in zip(sub[:-1], sub[1:], strict=True):
+                pieces.append((a, b, *dev(a, b)))
+            k += 1
+            continue
+        j = k + 1
+        best = (e_env, e_all)
+        while j < n:
+            cand = dev(s0, bp[j + 1])
+            if cand[0] > max_deviation:
+                break
+            best = cand
+            j += 1
+        pieces.append((s0, bp[j], *best))
+        k = j
+    ends = np.array([[a, b] for a, b, _, _ in pieces])
+    Q = path(ends.ravel()).reshape(len(pieces), 2, -1)
+    worst = 0.0
+    for (a, _, e_env, e_all), (qa, qb) in zip(pieces, Q, strict=True):
+        cert = robot.certify_segment(
+            qa, qb, grid, clearance + e_env, self_margin=self_margin + 2.0 * e_all
+        )
+        worst = max(worst, e_env)
+        if not cert.safe:
+            return Certificate(False, len(pieces), worst, float(a), cert.reason)
+    return Certificate(True, len(pieces), worst)
+
+
+def _resample(Q: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """Points along the polyline every ``spacing`` rad (Euclidean), ends kept."""
+    seg = np.linalg.norm(np.diff(Q, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    L = float(cum[-1])
+    n = max(3, int(math.ceil(L / spacing)))
+    s = np.linspace(0.0, L, n + 1)
+    P = np.stack([np.interp(s, cum, Q[:, j]) for j in range(Q.shape[1])], axis=1)
+    return P, cum, L
+
+
+def _interpolating_control(P: np.ndarray) -> np.ndarray:
+    """Control points (n + 3) whose B-spline passes through P_0..P_n at the span
+    boundaries, with triple end points (rest at both ends)."""
+    n = len(P) - 1
+    # unknowns C_3..C_{n-1}; boundary k (k = 0..n) value = (C_k + 4 C_{k+1} + C_{k+2}) / 6
+    nc = n + 3
+    C = np.zeros((nc, P.shape[1]))
+    C[:3] = P[0]
+    C[-3:] = P[-1]
+    m = nc - 6
+    if m <= 0:
+        return C
+    # equations at interior boundaries k = 2..n-2 determine C_3..C_{n-1}
+    rows = []
+    rhs = []
+    for k in range(1, n):
+        row = np.zeros(m)
+        r = 6.0 * P[k]
+        for off, w in ((0, 1.0), (1, 4.0), (2, 1.0)):
+            idx = k + off
+            if 3 <= idx <= nc - 4:
+                row[idx - 3] += w
+            else:
+                r = r - w * C[idx]
+        rows.append(row)
+        rhs.append(r)
+    A = np.array(rows)
+    Bm = np.array(rhs)
+    sol, *_ = np.linalg.lstsq(A, Bm, rcond=None)
+    C[3:-3] = sol
+    return C
+
+
+def _energy_matrix(n_spans: int) -> sp.csc_matrix:
+    """(n + 3)² matrix E with Σ_span ∫‖θ_uu‖² du = tr(Cᵀ E C)."""
+    nc = n_spans + 3
+    D = sp.diags([1.0, -2.0, 1.0], [0, 1, 2], shape=(nc - 2, nc))
+    t = np.full(nc - 2, 2.0)
+    t[0] = t[-1] = 1.0
+    T = sp.diags([np.full(nc - 3, 0.5), t, np.full(nc - 3, 0.5)], [-1, 0, 1])
+    return (D.T @ T @ D / 3.0).tocsc()
+
+
+class _Linearizer:
+    """Sphere clearances and gradients at many configurations in one EDT call."""
+
+    def __init__(self, robot: Any, grid: Any, cap: float) -> None:
+        self.robot = robot
+        self.chk = _checker(robot)
+        self.idx = self.chk._env_moving
+        self.grid = grid
+        self.cap = cap
+
+    def __call__(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(T, nq) → values (T, E) = min(D, cap) − r and gradients (T, E, nv)."""
+        chk, model, data = self.chk, self.robot.model, self.robot.data
+        T = len(Q)
+        E = len(self.idx)
+        Js = np.empty((T, 6, model.nv))
+        H = np.empty((T, model.njoints, 4, 4))
+        for t in range(T):
+            pin.computeJointJacobians(model, data, Q[t])
+            Js[t] = data.J
+            H[t] = chk._placements(data)
+        C = chk.centres_from_placements(H)[:, self.idx]  # (T, E, 3)
+        flat = C.reshape(-1, 3)
+        d, near = self.grid._core.clearance(flat, self.cap)
+        vals = (np.minimum(d, self.cap)).reshape(T, E) - chk.radii[self.idx][None]
+        g = chk._unit(flat, d, near).reshape(T, E, 3)
+        grads = np.empty((T, E, model.nv))
+        for t in range(T):
+            grads[t] = chk._point_gradients(Js[t], C[t], g[t], self.idx)
+        return vals, grads
+
+
+def smooth(
+    robot: Any,
+    joint_path: Any,
+    grid: Any,
+    clearance: float,
+    *,
+    spacing: float = 0.08,
+    margin: float = 0.005,
+    activation: float = 0.03,
+    samples_per_span: int = 2,
+    trust_region: float = 0.05,
+    max_trust_region: float = 0.2,
+    min_trust_region: float = 0.005,
+    max_iterations: int = 12,
+    tolerance: float = 0.01,
+    max_deviation: float = 0.003,
+    self_margin: float = 0.0,
+    fallback: bool = True,
+) -> tuple[AbstractGeometricPath, SmoothingInfo]:
+    """Smooth a certified joint path into a certified C2 cubic B-spline.
+
+    Parameters
+    ----------
+    robot : Robot
+    joint_path : JointPath or (N, nq) array
+        Waypoints whose straight segments are Δ-safe (e.g. from
+        :func:`hevc_otpa.workspace_to_joint_path`).
+    grid : OccupancyGrid (3D)
+    clearance : float
+        Δ (m), for every robot sphere along the whole curve.
+    spacing : float
+        Control-point spacing along the input path (rad); sets the span count.
+    margin : float
+        Extra clearance (m) the linearised constraints ask for, so that the
+        certified chord cover (which needs Δ + deviation) usually passes.
+    activation : float
+        Spheres with clearance below Δ + activation (m) get constraints.
+    samples_per_span : int
+        Constraint sample points per span.
+    trust_region, min_trust_region, max_trust_region : float
+        Box radius (rad) on the control-point step: starts at
+        ``trust_region``, halved on a rejected step, doubled (up to
+        ``max_trust_region``) on an accepted one.
+    max_iterations : int
+        QPs solved at most (0: fit and certify only).
+    tolerance : float
+        Stop when an accepted step lowers ∫‖θ''‖² by less than this fraction.
+    max_deviation : float
+        Chord-cover deviation bound per chord (m), see :func:`certify_path`.
+    fallback : bool
+        When nothing smooth certifies, return the certified input polyline
+        as a rest-to-rest :class:`PolylinePath` with a warning (else raise).
+
+    Returns
+    -------
+    path : BSplinePath (or PolylinePath on fallback)
+        Usable directly by :func:`hevc_otpa.retime` (a toppra geometric path).
+    info : SmoothingInfo
+
+    Raises
+    ------
+    InvalidInputError
+        Malformed input (shape, NaN, limits, Δ < 0).
+    SmoothingError
+        The QP solver failed, or nothing certified and ``fallback`` is off;
+        ``partial`` holds the input waypoints.
+    """
+    import clarabel
+
+    t_start = time.perf_counter()
+    Q = np.asarray(getattr(joint_path, "q", joint_path), dtype=np.float64)
+    if Q.ndim != 2 or Q.shape[1] != robot.nq or len(Q) < 2 or not np.isfinite(Q).all():
+        raise InvalidInputError(
+            f"joint_path must be a finite (N >= 2, {robot.nq}) array, got shape {Q.shape}"
+        )
+    delta = float(clearance)
+    if not (math.isfinite(delta) and delta >= 0):
+        raise InvalidInputError(f"clearance must be finite and >= 0, got {clearance!r}")
+    if getattr(grid, "ndim", None) != 3:
+        raise InvalidInputError("grid must be a 3D OccupancyGrid")
+    for name, v in (("spacing", spacing), ("trust_region", trust_region)):
+        if not (math.isfinite(v) and v > 0):
+            raise InvalidInputError(f"{name} must be > 0, got {v!r}")
+    if not (np.all(Q >= robot.lower) and np.all(Q <= robot.upper)):
+        raise InvalidInputError("joint_path leaves the joint limits")
+
+    P, cum, L = _resample(Q, spacing)
+    if L == 0.0:
+        raise InvalidInputError("joint_path has no motion (all waypoints equal)")
+    n = len(P) - 1
+    nq = robot.nq
+    info = SmoothingInfo(status="start-spline")
+
+    def waypoint_params(path: BSplinePath) -> np.ndarray:
+        ss = np.linspace(0.0, path.length, 20 * path.n_spans + 1)
+        curve = path(ss)
+        out = np.empty(len(Q))
+        lo = 0
+        for w, q in enumerate(Q):
+            j = lo + int(np.argmin(np.linalg.norm(curve[lo:] - q, axis=1)))
+            out[w] = ss[j]
+            lo = j
+        out[0], out[-1] = 0.0, path.length
+        return out
+
+    def certify(path: BSplinePath) -> Certificate:
+        t0 = time.perf_counter()
+        c = certify_path(
+            robot, path, grid, delta, max_deviation=max_deviation, self_margin=self_margin
+        )
+        info.certify_time += time.perf_counter() - t0
+        return c
+
+    lower = np.broadcast_to(robot.lower, (n + 3, nq))
+    upper = np.broadcast_to(robot.upper, (n + 3, nq))
+    C = np.clip(_interpolating_control(P), lower, upper)
+    current = BSplinePath(C, L)
+    info.energy_initial = current.energy()
+    best: BSplinePath | None = None
+    best_cert: Certificate | None = None
+    cert = Certificate(False, 0, 0.0, reason="not certified")
+
+    # --- the QP pieces that do not change between iterations
+    E1 = _energy_matrix(n) / current.h**3
+    free = np.arange(3, n)  # control points C_3..C_{n-1}
+    nf = len(free)
+    lin = _Linearizer(robot, grid, cap=delta + activation + _checker(robot).rmax + 1e-9)
+    # sample points: s_j = (span i, u)
+    us = (np.arange(samples_per_span) + 0.5) / samples_per_span
+    span_i = np.repeat(np.arange(n), samples_per_span)
+    span_u = np.tile(us, n)
+    s_samples = (span_i + span_u) * current.h
+    Bs = _basis(span_u, 0)  # (T, 4)
+    radius = float(trust_region)
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    if nf == 0:
+        max_iterations = 0
+
+    # variable x: joint-major, x[j * nf + k] = C[free[k], j]
+    E_ff = E1[free][:, free]
+    E_fx = E1[free][:, np.r_[0:3, n : n + 3]]
+    Pqp = sp.kron(sp.identity(nq), 2.0 * E_ff, format="csc")
+    Pqp = sp.triu(Pqp, format="csc")
+
+    # constraint sample → (free variable column, basis weight) for θ(s_j) = Σ_k B_k C_{i+k}
+    ci = span_i[:, None] + np.arange(4)[None]  # (T, 4) control-point index
+    is_free = (ci >= 3) & (ci < n)
+    fidx = np.where(is_free, ci - 3, 0)
+
+    def linearize(path: BSplinePath) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        t0 = time.perf_counter()
+        Qs = path(s_samples)
+        vals, grads = lin(Qs)
+        info.linearize_time += time.perf_counter() - t0
+        return Qs, vals, grads
+
+    iterate = current
+    accepted: list[BSplinePath] = []
+    Qs, vals, grads = linearize(iterate)
+    fixed_rows = np.r_[0:3, n : n + 3]
+    qlin = (2.0 * (E_fx @ iterate.control[fixed_rows])).T.ravel()
+    eye = sp.identity(nq * nf, format="csc")
+    while info.iterations < max_iterations:
+        t_lp, e_lp = np.nonzero(vals < delta + activation)
+        m_lin = len(t_lp)
+        G = grads[t_lp, e_lp]  # (m, nq)
+        v = vals[t_lp, e_lp]
+        target = np.minimum(delta + margin, v)
+        # g·θ(s) ≥ target − v + g·θ_k(s); θ(s) = Σ_free B C_free + Σ_fixed B C_fixed
+        W = np.where(is_free, Bs, 0.0)[t_lp]  # (m, 4)
+        Cfix = np.where(is_free[..., None], 0.0, iterate.control[ci])[t_lp]  # (m, 4, nq)
+        const = np.einsum("mk,mkj,mj->m", Bs[t_lp], Cfix, G)
+        rhs = target - v + np.einsum("mj,mj->m", G, Qs[t_lp]) - const
+        rows = np.broadcast_to(np.arange(m_lin)[:, None, None], (m_lin, 4, nq))
+        cols = np.arange(nq)[None, None, :] * nf + fidx[t_lp][:, :, None]
+        coef = -(W[:, :, None] * G[:, None, :])
+        keep = np.broadcast_to(is_free[t_lp][:, :, None], coef.shape)
+        A_lin = sp.csc_matrix((coef[keep], (rows[keep], cols[keep])), shape=(m_lin, nq * nf))
+        x0 = iterate.control[free].T.ravel()
+        lo = np.maximum(lower[free].T.ravel(), x0 - radius)
+        hi = np.minimum(upper[free].T.ravel(), x0 + radius)
+        A = sp.vstack([A_lin, eye, -eye], format="csc")
+        b = np.concatenate([-rhs, hi, -lo])
+        t0 = time.perf_counter()
+        solver = clarabel.DefaultSolver(
+            Pqp, qlin, A, b, [clarabel.NonnegativeConeT(len(b))], settings
+        )
+        sol = solver.solve()
+        info.qp_time += time.perf_counter() - t0
+        info.iterations += 1
+        status = str(sol.status)
+        record: dict[str, Any] = {"status": status, "radius": radius, "constraints": m_lin}
+        info.history.append(record)
+        if "Solved" not in status:
+            radius /= 2
+            if radius < min_trust_region:
+                break
+            continue
+        Cn = iterate.control.copy()
+        Cn[free] = np.asarray(sol.x).reshape(nq, nf).T
+        Cn = np.clip(Cn, lower, upper)
+        cand = BSplinePath(Cn, L)
+        e_new, e_old = cand.energy(), iterate.energy()
+        record["energy"] = e_new
+        Qc, vc, gc = linearize(cand)
+        # sampled check (the certificate comes once, at the end); while the
+        # start is not clear, a step that raises the worst clearance is kept
+        safe_now = vals.min() >= delta + 0.5 * margin
+        if vc.min() < delta + 0.5 * margin and (safe_now or vc.min() <= vals.min()):
+            record["rejected"] = f"sampled clearance {vc.min():.4f} m"
+            radius /= 2
+            if radius < min_trust_region:
+                break
+            continue
+        info.accepted += 1
+        accepted.append(cand)
+        iterate, Qs, vals, grads = cand, Qc, vc, gc
+        radius = min(2 * radius, max_trust_region)
+        if vc.min() >= delta + 0.5 * margin and e_old - e_new <= tolerance * e_old:
+            break
+
+    # certify the last accepted iterate; walk back on failure (the start
+    # spline, certified above, is the last resort before the polyline)
+    for cand in [*reversed(accepted), current]:
+        c_cert = certify(cand)
+        cert = c_cert
+        info.history.append({"certify": c_cert.safe, "reason": c_cert.reason})
+        if c_cert.safe:
+            best, best_cert = cand, c_cert
+            break
+
+    info.total_time = time.perf_counter() - t_start
+    if best is not None:
+        best.ss_waypoints = waypoint_params(best)
+        info.status = "start-spline" if best is current else "smoothed"
+        info.energy = best.energy()
+        info.chords = best_cert.chords
+        info.max_deviation = best_cert.max_deviation
+        return best, info
+    msg = (
+        f"no smooth candidate certified Δ = {delta} m after {info.iterations} QPs "
+        f"(last failure: {cert.reason or 'see history'})"
+    )
+    if not fallback:
+        raise SmoothingError(msg, partial=Q)
+    warnings.warn(f"smoothing: {msg}; returning the unsmoothed certified path", stacklevel=2)
+    info.status = "polyline"
+    poly = PolylinePath(Q)
+    info.energy = math.nan
+    return poly, info
