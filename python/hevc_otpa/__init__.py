@@ -10,7 +10,14 @@ from importlib import import_module
 
 from . import maps, reference
 from ._core import __version__
-from .errors import InvalidInputError, NoPathError, PlanningError, SearchLimitError
+from .errors import (
+    InvalidInputError,
+    NoPathError,
+    PlanningError,
+    RetimingError,
+    SearchLimitError,
+    SmoothingError,
+)
 from .grid import OccupancyGrid, edt
 from .planning import PlanResult, Weights, plan, plan_many
 
@@ -28,6 +35,14 @@ _LAZY = {
     "JointPath": ("jointpath", "JointPath"),
     "IKError": ("jointpath", "IKError"),
     "JointPathError": ("jointpath", "JointPathError"),
+    "smooth": ("smoothing", "smooth"),
+    "retime": ("retiming", "retime"),
+    "Trajectory": ("trajectory", "Trajectory"),
+    "ComputedTorque": ("control", "ComputedTorque"),
+    "track": ("control", "track"),
+    "TrackingResult": ("control", "TrackingResult"),
+    "plan_trajectory": ("pipeline", "plan_trajectory"),
+    "sim": ("sim", None),
 }
 
 __all__ = [
@@ -37,7 +52,9 @@ __all__ = [
     "OccupancyGrid",
     "PlanResult",
     "PlanningError",
+    "RetimingError",
     "SearchLimitError",
+    "SmoothingError",
     "Weights",
     "edt",
     "maps",
@@ -51,7 +68,8 @@ __all__ = [
 def __getattr__(name: str):
     if name in _LAZY:
         module, attr = _LAZY[name]
-        value = getattr(import_module(f".{module}", __name__), attr)
+        mod = import_module(f".{module}", __name__)
+        value = mod if attr is None else getattr(mod, attr)
         globals()[name] = value
         return value
     raise AttributeError(f"module 'hevc_otpa' has no attribute {name!r}")

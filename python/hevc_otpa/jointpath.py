@@ -163,6 +163,7 @@ def workspace_to_joint_path(
     time_limit: float = 2.0,
     seed: int = 1,
     simplify: bool = True,
+    certify: bool = True,
 ) -> JointPath:
     """Convert an end-effector path into a certified Δ-safe joint path.
 
@@ -201,6 +202,13 @@ def workspace_to_joint_path(
     planner, time_limit, seed, simplify
         Fallback planner settings (see :func:`hevc_otpa.ompl_backend.plan_joint_path`);
         ``seed`` also fixes the goal IK restarts. OMPL's RNG is process-global.
+    certify : bool
+        Certify every straight segment of the workspace route (default). With
+        False only the configurations are checked (Δ-safe, with the
+        null-space margin) and ``diagnostics["certified"]`` is False: for a
+        caller that certifies the final motion itself, e.g. the smoothing
+        stage's chord cover, which is ~2× cheaper than certifying the
+        5 mm segments one by one.
 
     Raises
     ------
@@ -282,7 +290,7 @@ def workspace_to_joint_path(
                 )
             if c < delta or not robot.is_safe(qn, grid, delta):
                 raise _Failure(k, f"configuration at point {k} not Δ-safe (clearance {c:.4f} m)")
-            if not robot.segment_is_safe(q, qn, grid, delta):
+            if certify and not robot.segment_is_safe(q, qn, grid, delta):
                 raise _Failure(k, f"segment {k - 1}→{k} does not certify Δ-safe")
             max_err = max(max_err, float(np.linalg.norm(robot.ee_position(qn) - dense[k])))
             min_c = min(min_c, c)
@@ -295,7 +303,12 @@ def workspace_to_joint_path(
     diag["workspace_s"] = time.perf_counter() - t1
     diag["nullspace_steps"] = pushes
     if failure is None:
-        diag.update(max_ee_error=max_err, min_clearance=min_c, runtime_s=time.perf_counter() - t0)
+        diag.update(
+            max_ee_error=max_err,
+            min_clearance=min_c,
+            runtime_s=time.perf_counter() - t0,
+            certified=bool(certify),
+        )
         return JointPath(np.array(qs), "workspace", dense, diag)
     diag["workspace_failure"] = failure.reason
     diag["workspace_failed_at"] = failure.index
@@ -384,4 +397,5 @@ def workspace_to_joint_path(
     diag["goal_ee_error"] = float(np.linalg.norm(ee[-1] - goal))
     diag["min_clearance"] = float(min(robot.clearance(qv, grid, gradient=False) for qv in Q))
     diag["runtime_s"] = time.perf_counter() - t0
+    diag["certified"] = True
     return JointPath(Q, "joint-space", ee, diag)

@@ -330,17 +330,26 @@ def _energy_matrix(n_spans: int) -> sp.csc_matrix:
 
 
 class _Linearizer:
-    """Sphere clearances and gradients at many configurations in one EDT call."""
+    """Sphere clearances at many configurations in one EDT call, gradients on demand.
+
+    Values are ``min(D, cap) − r``; spheres whose cheap EDT lower bound
+    already reaches ``cap`` skip the exact query (their value is then
+    ``cap − r``, above every constraint threshold).
+    """
 
     def __init__(self, robot: Any, grid: Any, cap: float) -> None:
+        from .collision import _grid_bounds
+
         self.robot = robot
         self.chk = _checker(robot)
         self.idx = self.chk._env_moving
         self.grid = grid
         self.cap = cap
+        self.bounds = _grid_bounds(grid)
+        self.r = self.chk.radii[self.idx]
 
-    def __call__(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(T, nq) → values (T, E) = min(D, cap) − r and gradients (T, E, nv)."""
+    def __call__(self, Q: np.ndarray) -> tuple[np.ndarray, Any]:
+        """(T, nq) → values (T, E) and ``grad(t, e)`` → (m, nv) for selected pairs."""
         chk, model, data = self.chk, self.robot.model, self.robot.data
         T = len(Q)
         E = len(self.idx)
@@ -352,13 +361,28 @@ class _Linearizer:
             H[t] = chk._placements(data)
         C = chk.centres_from_placements(H)[:, self.idx]  # (T, E, 3)
         flat = C.reshape(-1, 3)
-        d, near = self.grid._core.clearance(flat, self.cap)
-        vals = (np.minimum(d, self.cap)).reshape(T, E) - chk.radii[self.idx][None]
-        g = chk._unit(flat, d, near).reshape(T, E, 3)
-        grads = np.empty((T, E, model.nv))
-        for t in range(T):
-            grads[t] = chk._point_gradients(Js[t], C[t], g[t], self.idx)
-        return vals, grads
+        lb, _ = self.bounds(flat)
+        d = np.minimum(lb, self.cap)
+        near_pts = np.zeros_like(flat)
+        near = np.flatnonzero(lb < self.cap)
+        if len(near):
+            dn, nn = self.grid._core.clearance(flat[near], self.cap)
+            d[near] = np.minimum(dn, self.cap)
+            near_pts[near] = nn
+        vals = d.reshape(T, E) - self.r[None]
+        dist = d.reshape(T, E)
+        npts = near_pts.reshape(T, E, 3)
+        maskf = chk._maskf[self.idx]
+
+        def grad(t: np.ndarray, e: np.ndarray) -> np.ndarray:
+            c = C[t, e]
+            diff = c - npts[t, e]
+            g = diff / np.maximum(dist[t, e], 1e-12)[:, None]
+            v, w = Js[t, :3, :], Js[t, 3:, :]  # (m, 3, nv)
+            cg = np.cross(c, g)
+            return (np.einsum("mk,mkj->mj", g, v) + np.einsum("mk,mkj->mj", cg, w)) * maskf[e]
+
+        return vals, grad
 
 
 def smooth(
@@ -367,18 +391,19 @@ def smooth(
     grid: Any,
     clearance: float,
     *,
-    spacing: float = 0.08,
+    spacing: float = 0.15,
     margin: float = 0.005,
     activation: float = 0.03,
     samples_per_span: int = 2,
-    trust_region: float = 0.05,
-    max_trust_region: float = 0.2,
+    trust_region: float = 0.1,
+    max_trust_region: float = 0.4,
     min_trust_region: float = 0.005,
     max_iterations: int = 12,
     tolerance: float = 0.01,
     max_deviation: float = 0.003,
     self_margin: float = 0.0,
     fallback: bool = True,
+    certified_input: bool | None = None,
 ) -> tuple[AbstractGeometricPath, SmoothingInfo]:
     """Smooth a certified joint path into a certified C2 cubic B-spline.
 
@@ -413,6 +438,11 @@ def smooth(
     fallback : bool
         When nothing smooth certifies, return the certified input polyline
         as a rest-to-rest :class:`PolylinePath` with a warning (else raise).
+    certified_input : bool, optional
+        Whether the input segments are already certified (default: a
+        ``JointPath``'s ``diagnostics["certified"]``, else True). If not, the
+        polyline is certified segment by segment before it is used as the
+        fallback.
 
     Returns
     -------
@@ -514,9 +544,9 @@ def smooth(
     def linearize(path: BSplinePath) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         t0 = time.perf_counter()
         Qs = path(s_samples)
-        vals, grads = lin(Qs)
+        vals, grad = lin(Qs)
         info.linearize_time += time.perf_counter() - t0
-        return Qs, vals, grads
+        return Qs, vals, grad
 
     iterate = current
     accepted: list[BSplinePath] = []
@@ -527,7 +557,7 @@ def smooth(
     while info.iterations < max_iterations:
         t_lp, e_lp = np.nonzero(vals < delta + activation)
         m_lin = len(t_lp)
-        G = grads[t_lp, e_lp]  # (m, nq)
+        G = grads(t_lp, e_lp)  # (m, nq)
         v = vals[t_lp, e_lp]
         target = np.minimum(delta + margin, v)
         # g·θ(s) ≥ target − v + g·θ_k(s); θ(s) = Σ_free B C_free + Σ_fixed B C_fixed
@@ -607,6 +637,16 @@ def smooth(
     )
     if not fallback:
         raise SmoothingError(msg, partial=Q)
+    if certified_input is None:
+        certified_input = bool(getattr(joint_path, "diagnostics", {}).get("certified", True))
+    if not certified_input:
+        for k in range(len(Q) - 1):
+            c = robot.certify_segment(Q[k], Q[k + 1], grid, delta, self_margin=self_margin)
+            if not c.safe:
+                raise SmoothingError(
+                    f"{msg}, and the input segment {k}→{k + 1} does not certify ({c.reason})",
+                    partial=Q,
+                )
     warnings.warn(f"smoothing: {msg}; returning the unsmoothed certified path", stacklevel=2)
     info.status = "polyline"
     poly = PolylinePath(Q)

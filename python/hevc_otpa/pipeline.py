@@ -1,0 +1,469 @@
+"""The staged solve of the paper (§10, §14): scene → trajectory.
+
+:func:`plan_trajectory` runs, in order, and times each stage:
+
+grid
+    ``scene.to_grid`` over the robot's reach box (cached per scene,
+    resolution and bounds) and the HEVC lattice for the end-effector margin
+    (cached by the grid). Reported separately: it is paid once per scene.
+search
+    HEVC (or another ``ho.plan`` method) in 3D for the end-effector point,
+    with margin ``ee_clearance`` (default Δ + the largest hand sphere,
+    lowered to what the start and goal points allow).
+ik
+    :func:`hevc_otpa.workspace_to_joint_path` — damped-least-squares IK
+    along the densified path with the null-space clearance push, certified
+    segment by segment (OMPL RRT-Connect in joint space as the fallback);
+    for a joint or pose goal, the last configuration is joined to the goal
+    configuration by a certified segment (or an RRT-Connect plan).
+smoothing
+    :func:`hevc_otpa.smooth` — the B-spline SQP, certified by its chord cover.
+retiming
+    :func:`hevc_otpa.retime` — TOPP-RA with velocity, acceleration and
+    torque limits, verified independently on the samples.
+certification
+    An independent check of the sampled trajectory: exact sphere clearance
+    and joint limits at every sample of a 100 Hz subsampling (the chord
+    cover of the smoothing stage already certified every point of the
+    geometric path the samples lie on).
+
+Every failure raises a ``PlanningError`` subclass naming its stage and
+carrying the partial results (``exc.partial``, a dict).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections import OrderedDict
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from . import metrics as mt
+from .errors import InvalidInputError, NoPathError, PlanningError
+
+__all__ = ["plan_trajectory", "reach_bounds", "scene_grid", "sampled_clearance"]
+
+_GRID_CACHE: OrderedDict[tuple, Any] = OrderedDict()
+_GRID_CACHE_SIZE = 4
+
+
+class CertificationError(PlanningError):
+    """The final, independent check of the sampled trajectory failed (a bug guard)."""
+
+    stage = "certification"
+
+
+def reach_bounds(robot: Any, margin: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
+    """Axis-aligned box (m) that holds every robot sphere in every configuration."""
+    c = np.asarray(robot.reach_center, dtype=np.float64)
+    r = float(robot.reach)
+    if not math.isfinite(r):
+        raise InvalidInputError(f"robot {robot.name!r} has an unbounded reach: pass bounds=")
+    chk = robot._collision()
+    pad = r + float(chk.rmax) + margin
+    return c - pad, c + pad
+
+
+def scene_grid(scene: Any, resolution: float, bounds: Any) -> Any:
+    """``scene.to_grid(resolution, bounds)``, cached on the scene's content."""
+    lo, hi = (np.asarray(b, dtype=np.float64) for b in bounds)
+    key = (
+        json.dumps(scene.to_dict(), sort_keys=True, default=str),
+        float(resolution),
+        tuple(np.round(lo, 9)),
+        tuple(np.round(hi, 9)),
+    )
+    grid = _GRID_CACHE.get(key)
+    if grid is None:
+        grid = scene.to_grid(resolution, bounds=(lo, hi))
+        _GRID_CACHE[key] = grid
+        while len(_GRID_CACHE) > _GRID_CACHE_SIZE:
+            _GRID_CACHE.popitem(last=False)
+    else:
+        _GRID_CACHE.move_to_end(key)
+    return grid
+
+
+def sampled_clearance(robot: Any, grid: Any, Q: np.ndarray, cap: float = 0.5) -> np.ndarray:
+    """Exact min over the moving spheres of ``min(D(c_i(q)), cap) − r_i`` for each row
+    of Q (T, nq) → (T,), metres."""
+    chk = robot._collision()
+    model, data = robot.model, robot.data
+    idx = chk._env_moving
+    H = np.empty((len(Q), model.njoints, 4, 4))
+    for t, q in enumerate(Q):
+        pin.forwardKinematics(model, data, q)
+        H[t] = chk._placements(data)
+    C = chk.centres_from_placements(H)[:, idx].reshape(-1, 3)
+    d, _ = grid._core.clearance(C, cap)
+    return (d.reshape(len(Q), -1) - chk.radii[idx][None]).min(axis=1)
+
+
+def _goal(robot: Any, goal: Any, kind: str | None) -> tuple[str, np.ndarray]:
+    g = np.asarray(goal, dtype=np.float64)
+    if not np.isfinite(g).all():
+        raise InvalidInputError(f"goal must be finite, got {g.tolist()}")
+    if kind is None:
+        if g.shape == (4, 4):
+            kind = "pose"
+        elif g.shape == (robot.nq,) and robot.nq != 3:
+            kind = "joints"
+        elif g.shape == (3,) and robot.nq != 3:
+            kind = "position"
+        else:
+            raise InvalidInputError(
+                f"goal must be ({robot.nq},) joints, (3,) position or (4, 4) pose, got shape "
+                f"{g.shape} (pass goal_kind= when nq == 3)"
+            )
+    expected = {"joints": (robot.nq,), "position": (3,), "pose": (4, 4)}
+    if kind not in expected:
+        raise InvalidInputError(f"goal_kind must be one of {sorted(expected)}, got {kind!r}")
+    if g.shape != expected[kind]:
+        raise InvalidInputError(f"a {kind} goal must have shape {expected[kind]}, got {g.shape}")
+    if kind == "pose":
+        R = g[:3, :3]
+        if not (np.allclose(R.T @ R, np.eye(3), atol=1e-6) and np.allclose(g[3], [0, 0, 0, 1])):
+            raise InvalidInputError("a pose goal must be a rigid homogeneous transform")
+    return kind, g
+
+
+def _hand_radius(robot: Any) -> float:
+    """Largest sphere radius on the links carried by the last joint (m)."""
+    chk = robot._collision()
+    last = chk.joint.max()
+    r = chk.radii[chk.joint == last]
+    return float(r.max()) if len(r) else 0.0
+
+
+def _join(robot, grid, qa, qb, delta, seed, time_limit) -> np.ndarray:
+    """Certified joint path qa → qb: the straight segment or an RRT-Connect plan."""
+    if np.allclose(qa, qb, atol=1e-12):
+        return np.array([qa])
+    if robot.segment_is_safe(qa, qb, grid, delta):
+        return np.array([qa, qb])
+    from . import ompl_backend
+
+    lo = np.where(np.isfinite(robot.lower), robot.lower, -math.pi)
+    hi = np.where(np.isfinite(robot.upper), robot.upper, math.pi)
+    res = ompl_backend.plan_joint_path(
+        lo,
+        hi,
+        qa,
+        qb,
+        lambda q: robot.is_safe(q, grid, delta),
+        lambda a, b: robot.segment_is_safe(a, b, grid, delta),
+        time_limit=time_limit,
+        seed=seed,
+    )
+    return res.path
+
+
+def _ee_metrics(robot: Any, traj: Any, stride: int) -> dict[str, Any]:
+    model, data = robot.model, robot.data
+    fid = robot.ee_frame_id
+    idx = np.r_[0 : len(traj.t) : stride, len(traj.t) - 1]
+    idx = np.unique(idx)
+    P = np.empty((len(idx), 3))
+    acc = np.empty(len(idx))
+    for k, i in enumerate(idx):
+        pin.forwardKinematics(model, data, traj.q[i], traj.qd[i], traj.qdd[i])
+        pin.updateFramePlacements(model, data)
+        P[k] = data.oMf[fid].translation
+        a = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+        acc[k] = float(np.linalg.norm(a.linear))
+    kappa, w = mt.curvature_profile(P)
+    return {
+        "ee_path": P,
+        "length": mt.path_length(P),
+        "curvature_max": float(kappa.max()) if len(kappa) else 0.0,
+        "curvature_mean": mt.mean_curvature(P),
+        "curvature_var": mt.curvature_var(P),
+        "max_ee_acceleration": float(acc.max()),
+    }
+
+
+def plan_trajectory(
+    robot: Any,
+    scene: Any,
+    q_start: Any,
+    goal: Any,
+    clearance: float = 0.02,
+    *,
+    goal_kind: str | None = None,
+    resolution: float = 0.02,
+    bounds: Any = None,
+    grid: Any = None,
+    method: str = "hevc",
+    ee_clearance: float | None = None,
+    keep_orientation: bool | None = None,
+    ik_step: float = 0.005,
+    smoothing: dict | None = None,
+    velocity_scale: float = 1.0,
+    acceleration_scale: float = 1.0,
+    torque_scale: float = 1.0,
+    acceleration_limit: Any = None,
+    rate: float = 1000.0,
+    seed: int = 1,
+    joint_space_time_limit: float = 2.0,
+) -> Any:
+    """Plan a Δ-safe, smooth, time-optimal trajectory from ``q_start`` to ``goal``.
+
+    Parameters
+    ----------
+    robot : Robot
+    scene : Scene
+        Obstacles in the robot's base frame (m). Ignored if ``grid`` is given.
+    q_start : (nq,)
+        Start configuration (rad); must be Δ-safe.
+    goal : (nq,) joints, (3,) position or (4, 4) pose of the end-effector frame
+    clearance : float
+        Δ (m): every robot sphere keeps at least Δ from every obstacle along
+        the whole trajectory.
+    goal_kind : {"joints", "position", "pose"}, optional
+        Needed only when the shape of ``goal`` is ambiguous.
+    resolution, bounds
+        Grid cell size (m) and box; default box: :func:`reach_bounds`.
+    grid : OccupancyGrid, optional
+        A prebuilt 3D grid (skips the grid stage).
+    method : str
+        End-effector planner (``ho.plan`` method), default ``"hevc"``.
+    ee_clearance : float, optional
+        Margin of the end-effector point path (m).
+    keep_orientation : bool, optional
+        Hold the start orientation along the path (default: True for a pose
+        goal whose orientation equals the start's within 1e-3 rad).
+    ik_step : float
+        Spacing of the IK targets along the end-effector path (m).
+    smoothing : dict, optional
+        Keyword options for :func:`hevc_otpa.smooth`.
+    velocity_scale, acceleration_scale, torque_scale, acceleration_limit, rate
+        Passed to :func:`hevc_otpa.retime`.
+    seed : int
+        Seeds every randomised step (IK restarts, OMPL): same seed, same result.
+
+    Returns
+    -------
+    Trajectory
+        ``metrics``: ``length`` (m, end effector), ``min_clearance`` (m,
+        sampled), ``certified_clearance`` (Δ the path was certified for),
+        ``curvature_max`` (rad/m), ``curvature_var`` ((rad/m)²), ``duration``
+        (s), ``max_ee_acceleration`` (m/s²), ``energy`` (J), the smoothing
+        diagnostics and the final end-effector error; ``stages`` (s per
+        stage, ``total`` excludes ``grid``); ``waypoint_times``.
+
+    Raises
+    ------
+    InvalidInputError
+        Malformed input or an unsafe start.
+    IKError, NoPathError, JointPathError, SmoothingError, RetimingError
+        The stage that failed, with ``partial`` results.
+    """
+    from .jointpath import IKError, JointPathError, workspace_to_joint_path
+    from .planning import plan
+    from .retiming import retime
+    from .smoothing import smooth
+
+    stages: dict[str, float] = {}
+    partial: dict[str, Any] = {}
+    delta = float(clearance)
+    if not (math.isfinite(delta) and delta >= 0):
+        raise InvalidInputError(f"clearance must be finite and >= 0, got {clearance!r}")
+    q0 = robot.check_q(q_start, "q_start").copy()
+    kind, g = _goal(robot, goal, goal_kind)
+
+    # -------------------------------------------------------------- grid
+    t0 = time.perf_counter()
+    if grid is None:
+        if scene is None:
+            raise InvalidInputError("give a scene or a grid")
+        bnds = reach_bounds(robot) if bounds is None else bounds
+        grid = scene_grid(scene, resolution, bnds)
+    elif getattr(grid, "ndim", None) != 3:
+        raise InvalidInputError("grid must be a 3D OccupancyGrid")
+    partial["grid"] = grid
+    if not robot.is_safe(q0, grid, delta):
+        raise InvalidInputError(
+            f"q_start is not Δ-safe: sphere clearance "
+            f"{robot.clearance(q0, grid, gradient=False):.4f} m < Δ = {delta} m "
+            "(or outside the joint limits / in self-collision)"
+        )
+    M0 = robot.fk(q0)
+    p0 = M0[:3, 3].copy()
+    q_goal: np.ndarray | None = None
+    R_goal: np.ndarray | None = None
+    if kind == "joints":
+        q_goal = robot.check_q(g, "goal").copy()
+        if not robot.is_safe(q_goal, grid, delta):
+            raise IKError(
+                "the goal configuration is not Δ-safe (clearance "
+                f"{robot.clearance(q_goal, grid, gradient=False):.4f} m < Δ = {delta} m, "
+                "or outside the limits)",
+                partial=partial,
+            )
+        p_goal = robot.fk(q_goal)[:3, 3].copy()
+    elif kind == "position":
+        p_goal = g.copy()
+    else:
+        p_goal = g[:3, 3].copy()
+        R_goal = g[:3, :3].copy()
+    if keep_orientation is None:
+        keep_orientation = False
+        if R_goal is not None:
+            cos = (np.trace(M0[:3, :3].T @ R_goal) - 1.0) / 2.0
+            keep_orientation = math.acos(min(1.0, max(-1.0, cos))) <= 1e-3
+    d_ends = grid.clearance(np.array([p0, p_goal]))
+    if ee_clearance is None:
+        ee_clearance = min(delta + _hand_radius(robot), 0.95 * float(d_ends.min()))
+        ee_clearance = max(ee_clearance, 0.0)
+    if method == "hevc":  # build the lattice here: a per-grid cost, not a per-query one
+        try:
+            plan(grid, p0, p0, method="hevc", clearance=float(ee_clearance))
+        except PlanningError:
+            pass
+    stages["grid"] = time.perf_counter() - t0
+
+    # -------------------------------------------------------------- search
+    t0 = time.perf_counter()
+    try:
+        res = plan(grid, p0, p_goal, method=method, clearance=float(ee_clearance))
+    except InvalidInputError as e:
+        raise NoPathError(
+            f"search: end-effector path endpoints invalid at ee_clearance "
+            f"{ee_clearance:.4f} m: {e}",
+            partial=partial,
+        ) from e
+    except NoPathError as e:
+        raise NoPathError(f"search: {e}", partial=partial) from e
+    partial["ee_path"] = res.path
+    stages["search"] = time.perf_counter() - t0
+
+    # -------------------------------------------------------------- ik
+    t0 = time.perf_counter()
+    try:
+        jp = workspace_to_joint_path(
+            robot,
+            grid,
+            res.path,
+            q0,
+            delta,
+            step=ik_step,
+            keep_orientation=bool(keep_orientation),
+            seed=seed,
+            time_limit=joint_space_time_limit,
+            certify=False,  # the smoothing stage certifies the curve it returns
+        )
+    except (IKError, JointPathError) as e:
+        e.partial = partial
+        raise
+    Q = jp.q
+    if kind in ("joints", "pose"):
+        if q_goal is None:  # pose: IK seeded at the end of the route
+            target = g
+            best = None
+            for a, seed_q in enumerate([Q[-1], q0, robot.ready]):
+                sol = robot.ik(target, seed_q, q_prev=Q[-1], seed=seed * 100 + a)
+                if sol.success and robot.is_safe(sol.q, grid, delta):
+                    best = sol.q
+                    break
+            if best is None:
+                raise IKError(
+                    f"no Δ-safe IK solution for the goal pose (last reason: {sol.reason})",
+                    partial=partial,
+                )
+            q_goal = best
+        try:
+            tail = _join(robot, grid, Q[-1], q_goal, delta, seed, joint_space_time_limit)
+        except PlanningError as e:
+            raise JointPathError(
+                f"ik: cannot connect the route's end to the goal configuration: {e}",
+                partial=partial,
+            ) from e
+        Q = np.vstack([Q, tail[1:]])
+    partial["joint_path"] = Q
+    stages["ik"] = time.perf_counter() - t0
+
+    # -------------------------------------------------------------- smoothing
+    t0 = time.perf_counter()
+    opts = {"certified_input": bool(jp.diagnostics.get("certified", False)), **(smoothing or {})}
+    path, sinfo = smooth(robot, Q, grid, delta, **opts)
+    partial["smooth_path"] = path
+    stages["smoothing"] = time.perf_counter() - t0
+
+    # -------------------------------------------------------------- retiming
+    t0 = time.perf_counter()
+    try:
+        traj = retime(
+            robot,
+            path,
+            velocity_scale=velocity_scale,
+            acceleration_scale=acceleration_scale,
+            torque_scale=torque_scale,
+            acceleration_limit=acceleration_limit,
+            rate=rate,
+        )
+    except PlanningError as e:
+        e.partial = partial
+        raise
+    stages["retiming"] = time.perf_counter() - t0
+
+    # -------------------------------------------------------------- certification
+    t0 = time.perf_counter()
+    stride = max(1, int(round(rate / 100.0)))
+    sub = np.unique(np.r_[0 : len(traj.t) : stride, len(traj.t) - 1])
+    Qs = traj.q[sub]
+    within = np.all(Qs >= robot.lower - 1e-9) and np.all(Qs <= robot.upper + 1e-9)
+    cl = sampled_clearance(robot, grid, Qs)
+    partial["trajectory"] = traj
+    if not within or cl.min() < delta - 1e-9:
+        raise CertificationError(
+            f"certification: sampled trajectory violates Δ or the joint limits "
+            f"(min clearance {cl.min():.4f} m, Δ = {delta} m, within limits: {within})",
+            partial=partial,
+        )
+    ee = _ee_metrics(robot, traj, stride)
+    stages["certification"] = time.perf_counter() - t0
+    stages["total"] = sum(v for k, v in stages.items() if k != "grid")
+
+    final = robot.fk(traj.q[-1])
+    if kind == "joints":
+        goal_error = float(np.linalg.norm(final[:3, 3] - p_goal))
+    else:
+        goal_error = float(np.linalg.norm(final[:3, 3] - p_goal))
+    traj.stages = stages
+    traj.metrics.update(
+        {
+            "length": ee["length"],
+            "min_clearance": float(cl.min()),
+            "certified_clearance": delta,
+            "curvature_max": ee["curvature_max"],
+            "curvature_mean": ee["curvature_mean"],
+            "curvature_var": ee["curvature_var"],
+            "max_ee_acceleration": ee["max_ee_acceleration"],
+            "final_ee_error": goal_error,
+            "ee_clearance": float(ee_clearance),
+            "search_method": method,
+            "search_length": res.length,
+            "search_waypoints": len(res.path),
+            "joint_route": jp.route,
+            "joint_waypoints": len(Q),
+            "smoothing": {
+                "status": sinfo.status,
+                "iterations": sinfo.iterations,
+                "accepted": sinfo.accepted,
+                "qp_time": sinfo.qp_time,
+                "certify_time": sinfo.certify_time,
+                "energy_initial": sinfo.energy_initial,
+                "energy": sinfo.energy,
+                "chords": sinfo.chords,
+            },
+        }
+    )
+    traj.ee_path = ee["ee_path"]
+    traj.search_path = res.path
+    traj.joint_path = Q
+    traj.grid = grid
+    return traj
