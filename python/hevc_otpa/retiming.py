@@ -1,0 +1,845 @@
+"""Retiming: time-optimal path parameterisation under joint limits (paper §8, §14.5).
+
+:func:`retime` turns a geometric joint path ``q(s)`` into a
+:class:`~hevc_otpa.trajectory.Trajectory` with TOPP-RA (``toppra`` 0.6,
+``seidel`` solver, ``ParametrizeConstAccel`` output) under
+
+- joint velocity limits ``|q̇| ≤ v_max`` (URDF ``velocity`` × ``velocity_scale``),
+- joint acceleration limits ``|q̈| ≤ a_max`` (see :func:`default_acceleration_limit`,
+  × ``acceleration_scale``),
+- joint torque limits ``|RNEA(q, q̇, q̈)| ≤ τ_max`` (URDF ``effort`` ×
+  ``torque_scale``), Pinocchio's RNEA being the inverse dynamics,
+
+and then **verifies the sampled output independently** (velocity, acceleration,
+RNEA torque and position limits on every sample). TOPP-RA enforces the limits
+at its gridpoints only; between them (and at switching points) the sampled
+output overshoots. When a check fails the violated per-joint limits handed to
+TOPP-RA are tightened by the measured overshoot (and, from the second
+tightening on, the grid is refined) and the problem is solved again, up to
+``max_tighten`` times. A trajectory is returned only if every sample is
+within ``tolerance`` of every limit; otherwise :class:`RetimingError` says
+which constraint failed at which sample.
+
+:func:`trapezoidal_timing` is the simple reference: stop at each waypoint,
+time-optimal trapezoidal (or triangular) velocity profile along each
+straight joint-space segment under the same velocity/acceleration limits.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import InvalidInputError, RetimingError
+from .trajectory import TimeScaling, Trajectory
+
+__all__ = [
+    "DEFAULT_ACCELERATION_LIMITS",
+    "GENERIC_ACCELERATION_FACTOR",
+    "PolylinePath",
+    "RetimeLimits",
+    "chord_length_path",
+    "default_acceleration_limit",
+    "limit_ratios",
+    "resolve_limits",
+    "retime",
+    "trapezoidal_timing",
+]
+
+#: Joint acceleration limits (rad/s²) for known robots, by ``Robot.name``.
+#: Panda: Franka Emika's datasheet ("Panda: Robot and interface specifications",
+#: joint-space acceleration limits ``q̈_max``).
+DEFAULT_ACCELERATION_LIMITS: dict[str, tuple[float, ...]] = {
+    "panda": (15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0),
+    "panda_collision": (15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0),
+}
+
+#: Robots without datasheet values (UR5, planar arms, custom URDFs) get
+#: ``a_max = GENERIC_ACCELERATION_FACTOR × v_max`` rad/s² per joint: full
+#: speed is reached from rest in 0.5 s (UR5: 6.3 rad/s², planar default 4 rad/s²).
+GENERIC_ACCELERATION_FACTOR = 2.0
+
+# Absolute slack (rad) of the position check: retiming cannot change the
+# geometry, so a path that leaves the joint limits is rejected outright.
+_POSITION_SLACK = 1e-6
+# Largest grid the refinement may reach.
+_MAX_GRIDPOINTS = 4000
+
+_log = logging.getLogger(__name__)
+
+
+# --------------------------------------------------------------------------
+# Limits
+# --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RetimeLimits:
+    """Per-joint limits used for timing and verification.
+
+    Attributes
+    ----------
+    velocity : (nq,) float64
+        ``v_max``, rad/s (already × ``velocity_scale``).
+    acceleration : (nq,) float64
+        ``a_max``, rad/s² (already × ``acceleration_scale``).
+    torque : (nq,) float64 or None
+        ``τ_max``, N·m (already × ``torque_scale``); None = not enforced.
+    """
+
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    torque: np.ndarray | None
+
+    def as_dict(self) -> dict:
+        return {
+            "velocity": self.velocity.tolist(),
+            "acceleration": self.acceleration.tolist(),
+            "torque": None if self.torque is None else self.torque.tolist(),
+        }
+
+
+def _positive_scalar(x: Any, name: str) -> float:
+    try:
+        v = float(x)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(f"{name} must be a positive number, got {x!r}") from exc
+    if not math.isfinite(v) or v <= 0:
+        raise InvalidInputError(f"{name} must be a positive finite number, got {x!r}")
+    return v
+
+
+def _per_joint(x: Any, nq: int, name: str) -> np.ndarray:
+    try:
+        a = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(f"{name} must be a number or a ({nq},) array") from exc
+    if a.ndim == 0:
+        a = np.full(nq, float(a))
+    if a.shape != (nq,):
+        raise InvalidInputError(f"{name} must be a scalar or have shape ({nq},), got {a.shape}")
+    if not np.all(np.isfinite(a)) or np.any(a <= 0):
+        raise InvalidInputError(f"{name} must be positive and finite, got {a.tolist()}")
+    return a
+
+
+def default_acceleration_limit(robot: Any) -> np.ndarray:
+    """Default joint acceleration limits (rad/s²) of ``robot``.
+
+    :data:`DEFAULT_ACCELERATION_LIMITS` for known robots (the Panda's
+    datasheet values ``[15, 7.5, 10, 12.5, 15, 20, 20]``), otherwise
+    :data:`GENERIC_ACCELERATION_FACTOR` × the URDF velocity limits.
+    """
+    known = DEFAULT_ACCELERATION_LIMITS.get(str(getattr(robot, "name", "")))
+    if known is not None and len(known) == robot.nq:
+        return np.array(known, dtype=np.float64)
+    return GENERIC_ACCELERATION_FACTOR * np.asarray(robot.velocity_limit, dtype=np.float64)
+
+
+def resolve_limits(
+    robot: Any,
+    *,
+    velocity_scale: float = 1.0,
+    acceleration_limit: Any = None,
+    acceleration_scale: float = 1.0,
+    torque_scale: float = 1.0,
+    torque: bool = True,
+    velocity_limit: Any = None,
+    torque_limit: Any = None,
+) -> RetimeLimits:
+    """The :class:`RetimeLimits` of ``robot`` with overrides and scale factors applied.
+
+    ``velocity_limit`` / ``acceleration_limit`` / ``torque_limit`` (scalar
+    or (nq,)) replace the URDF velocity, default acceleration and URDF
+    effort limits before scaling.
+
+    Raises
+    ------
+    InvalidInputError
+        A scale is not positive and finite, or a limit is not positive and
+        finite (e.g. a URDF without velocity/effort limits and no override).
+    """
+    nq = robot.nq
+    vs = _positive_scalar(velocity_scale, "velocity_scale")
+    as_ = _positive_scalar(acceleration_scale, "acceleration_scale")
+    ts = _positive_scalar(torque_scale, "torque_scale")
+    v = _per_joint(
+        robot.velocity_limit if velocity_limit is None else velocity_limit,
+        nq,
+        "velocity_limit" if velocity_limit is not None else "robot.velocity_limit",
+    )
+    a = _per_joint(
+        default_acceleration_limit(robot) if acceleration_limit is None else acceleration_limit,
+        nq,
+        "acceleration_limit",
+    )
+    tau = None
+    if torque:
+        tau = _per_joint(
+            robot.effort_limit if torque_limit is None else torque_limit,
+            nq,
+            "torque_limit" if torque_limit is not None else "robot.effort_limit",
+        )
+        tau = tau * ts
+    return RetimeLimits(velocity=v * vs, acceleration=a * as_, torque=tau)
+
+
+# --------------------------------------------------------------------------
+# Paths
+# --------------------------------------------------------------------------
+
+
+def _waypoints(waypoints: Any, nq: int, name: str = "path") -> np.ndarray:
+    try:
+        w = np.asarray(waypoints, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(
+            f"{name} must be a toppra AbstractGeometricPath or an (N, {nq}) array, "
+            f"got {type(waypoints).__name__}"
+        ) from exc
+    if w.ndim != 2 or w.shape[1] != nq:
+        raise InvalidInputError(
+            f"{name} must have shape (N, {nq}) (nq of the robot), got {w.shape}"
+        )
+    if w.shape[0] < 2:
+        raise InvalidInputError(f"{name} needs at least 2 waypoints, got {w.shape[0]}")
+    if not np.isfinite(w).all():
+        bad = int(np.argmax(~np.isfinite(w).all(axis=1)))
+        raise InvalidInputError(f"{name} must be finite; waypoint {bad} is {w[bad].tolist()}")
+    return w
+
+
+def chord_length_path(waypoints: Any) -> Any:
+    """A ``toppra.SplineInterpolator`` through ``waypoints`` over normalised chord length.
+
+    ``ss_waypoints[i]`` is the joint-space polyline length up to waypoint
+    ``i`` divided by the total (so ``s ∈ [0, 1]``); the spline uses
+    ``not-a-knot`` end conditions (a straight line for two waypoints).
+
+    The spline passes through the waypoints but bulges between them: it
+    does **not** certify clearance (nor joint limits) between waypoints —
+    use the smoothing stage's certified path for that.
+
+    Parameters
+    ----------
+    waypoints : (N, nq) array-like, N >= 2, no two consecutive equal.
+    """
+    import toppra as ta
+
+    w = np.asarray(waypoints, dtype=np.float64)
+    seg = np.linalg.norm(np.diff(w, axis=0), axis=1)
+    if np.any(seg <= 0):
+        i = int(np.argmax(seg <= 0))
+        raise InvalidInputError(
+            f"path waypoints {i} and {i + 1} coincide; remove repeated waypoints"
+        )
+    ss = np.concatenate(([0.0], np.cumsum(seg))) / seg.sum()
+    ss[-1] = 1.0
+    return ta.SplineInterpolator(ss, w)
+
+
+def _abstract_path_class() -> Any:
+    from toppra.interpolator import AbstractGeometricPath
+
+    return AbstractGeometricPath
+
+
+class PolylinePath(_abstract_path_class()):  # type: ignore[misc]
+    """The joint-space polyline through waypoints, as a toppra geometric path.
+
+    ``s ∈ [0, W-1]``; segment ``i`` is ``s ∈ [i, i+1]`` with
+    ``q(s) = w_i + (s - i)(w_{i+1} - w_i)``. ``ss_waypoints = [0, 1, …, W-1]``.
+
+    Parameters
+    ----------
+    waypoints : (W, nq) array-like, W >= 2.
+    """
+
+    def __init__(self, waypoints: Any):
+        w = np.asarray(waypoints, dtype=np.float64)
+        if w.ndim != 2 or w.shape[0] < 2:
+            raise InvalidInputError(f"waypoints must be (W >= 2, nq), got {w.shape}")
+        self._w = w
+        self._dw = np.diff(w, axis=0)
+        self.ss_waypoints = np.arange(w.shape[0], dtype=np.float64)
+
+    def __call__(self, path_positions: Any, order: int = 0) -> np.ndarray:
+        s = np.asarray(path_positions, dtype=np.float64)
+        flat = s.reshape(-1)
+        i = np.clip(np.floor(flat).astype(np.int64), 0, self._dw.shape[0] - 1)
+        if order == 0:
+            out = self._w[i] + (flat - i)[:, None] * self._dw[i]
+        elif order == 1:
+            out = self._dw[i].copy()
+        elif order >= 2:
+            out = np.zeros((flat.size, self.dof))
+        else:
+            raise InvalidInputError(f"order must be >= 0, got {order}")
+        return out[0] if s.ndim == 0 else out.reshape(*s.shape, self.dof)
+
+    @property
+    def dof(self) -> int:
+        return int(self._w.shape[1])
+
+    @property
+    def path_interval(self) -> np.ndarray:
+        return np.array([0.0, float(self._w.shape[0] - 1)])
+
+    @property
+    def waypoints(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.ss_waypoints, self._w
+
+
+# --------------------------------------------------------------------------
+# Verification
+# --------------------------------------------------------------------------
+
+
+def _rnea_series(model: Any, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+    data = model.createData()
+    rnea = pin.rnea
+    return np.array([rnea(model, data, q[k], qd[k], qdd[k]) for k in range(q.shape[0])]).reshape(
+        q.shape
+    )
+
+
+def limit_ratios(
+    qd: np.ndarray, qdd: np.ndarray, tau: np.ndarray | None, limits: RetimeLimits
+) -> dict[str, np.ndarray]:
+    """Per-joint peak ``|x| / limit`` over the samples for each limited quantity.
+
+    Returns ``{"velocity": (nq,), "acceleration": (nq,)[, "torque": (nq,)]}``.
+    """
+    out = {
+        "velocity": np.abs(qd).max(axis=0) / limits.velocity,
+        "acceleration": np.abs(qdd).max(axis=0) / limits.acceleration,
+    }
+    if tau is not None and limits.torque is not None:
+        out["torque"] = np.abs(tau).max(axis=0) / limits.torque
+    return out
+
+
+def _energy(t: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> float:
+    """``∫ |τᵀ q̇| dt`` (J) by the trapezoid rule."""
+    if t.size < 2:
+        return 0.0
+    p = np.abs(np.einsum("ij,ij->i", tau, qd))
+    return float(np.sum(0.5 * (p[1:] + p[:-1]) * np.diff(t)))
+
+
+def _sample_times(duration: float, rate: float) -> np.ndarray:
+    n = max(1, int(math.ceil(duration * rate - 1e-9)))
+    return np.linspace(0.0, duration, n + 1)
+
+
+def _ratio_metrics(ratios: dict[str, np.ndarray]) -> dict:
+    m: dict[str, Any] = {}
+    for k in ("velocity", "acceleration", "torque"):
+        if k in ratios:
+            m[f"peak_{k}_ratio"] = ratios[k].tolist()
+            m[f"peak_{k}_ratio_max"] = float(ratios[k].max())
+        else:
+            m[f"peak_{k}_ratio"] = None
+            m[f"peak_{k}_ratio_max"] = None
+    return m
+
+
+# --------------------------------------------------------------------------
+# TOPP-RA
+# --------------------------------------------------------------------------
+
+
+def _make_gridpoints(path: Any, gridpoints: Any) -> np.ndarray:
+    s0, s1 = (float(x) for x in path.path_interval)
+    ssw = getattr(path, "ss_waypoints", None)
+    if gridpoints is None:
+        n_seg = 0 if ssw is None else max(len(ssw) - 1, 0)
+        n = int(min(max(100, 10 * n_seg), 1000))
+        gp = np.linspace(s0, s1, n + 1)
+        # Put the waypoints and any spline breakpoints on the grid: the path's
+        # second derivative changes there.
+        for extra in (ssw, getattr(path, "breakpoints", None)):
+            if extra is not None:
+                e = np.asarray(extra, dtype=np.float64).reshape(-1)
+                gp = np.union1d(gp, np.clip(e[np.isfinite(e)], s0, s1))
+        return _dedupe(gp, s1 - s0)
+    if isinstance(gridpoints, (int, np.integer)):
+        if gridpoints < 2:
+            raise InvalidInputError(f"gridpoints must be >= 2, got {gridpoints}")
+        return np.linspace(s0, s1, int(gridpoints))
+    gp = np.asarray(gridpoints, dtype=np.float64).reshape(-1)
+    if gp.size < 2 or not np.isfinite(gp).all() or np.any(np.diff(gp) <= 0):
+        raise InvalidInputError("gridpoints must be a strictly increasing finite array, size >= 2")
+    if abs(gp[0] - s0) > 1e-12 or abs(gp[-1] - s1) > 1e-12:
+        raise InvalidInputError(
+            f"gridpoints must start at {s0} and end at {s1} (the path interval), "
+            f"got {gp[0]} .. {gp[-1]}"
+        )
+    gp[0], gp[-1] = s0, s1
+    return gp
+
+
+def _dedupe(gp: np.ndarray, span: float) -> np.ndarray:
+    keep = np.concatenate(([True], np.diff(gp) > 1e-9 * span))
+    out = gp[keep]
+    out[-1] = gp[-1]
+    return out
+
+
+def _refine(gp: np.ndarray) -> np.ndarray:
+    return np.sort(np.concatenate((gp, 0.5 * (gp[1:] + gp[:-1]))))
+
+
+def _toppra_solve(
+    path: Any,
+    gp: np.ndarray,
+    vel: np.ndarray,
+    acc: np.ndarray,
+    tau: np.ndarray | None,
+    model: Any,
+) -> tuple[np.ndarray | None, Any]:
+    """Run TOPP-RA; return (path velocities at the gridpoints or None, instance)."""
+    import toppra.algorithm as talgo
+    import toppra.constraint as tc
+
+    interp = tc.DiscretizationType.Interpolation
+    constraints = [
+        tc.JointVelocityConstraint(vel),
+        tc.JointAccelerationConstraint(np.column_stack((-acc, acc)), discretization_scheme=interp),
+    ]
+    if tau is not None:
+        data = model.createData()
+        rnea = pin.rnea
+
+        def inv_dyn(q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+            return rnea(model, data, q, v, a)
+
+        constraints.append(
+            tc.JointTorqueConstraint(
+                inv_dyn,
+                np.column_stack((-tau, tau)),
+                np.zeros(tau.size),
+                discretization_scheme=interp,
+            )
+        )
+    inst = talgo.TOPPRA(
+        constraints,
+        path,
+        gridpoints=gp,
+        solver_wrapper="seidel",
+        parametrizer="ParametrizeConstAccel",
+    )
+    toppra_log = logging.getLogger("toppra")
+    level = toppra_log.level
+    toppra_log.setLevel(logging.ERROR)  # failures are reported as exceptions below
+    try:
+        _, sd, _ = inst.compute_parameterization(0.0, 0.0)
+    finally:
+        toppra_log.setLevel(level)
+    if sd is None or not np.all(np.isfinite(sd)):
+        return None, inst
+    return np.maximum(np.asarray(sd, dtype=np.float64), 0.0), inst
+
+
+def _failure_index(inst: Any) -> int | None:
+    """Grid index where the feasible or controllable set first becomes empty."""
+    try:
+        X = inst.compute_feasible_sets()
+        bad = np.flatnonzero(np.isnan(X).any(axis=1))
+        if bad.size:
+            return int(bad[0])
+        K = inst.compute_controllable_sets(0.0, 0.0)
+        bad = np.flatnonzero(np.isnan(K).any(axis=1))
+        if bad.size:
+            return int(bad[-1])
+    except Exception:  # pragma: no cover - diagnostics only
+        return None
+    return None
+
+
+def _gravity_check(
+    model: Any, path: Any, gp: np.ndarray, tau: np.ndarray, joint_names: list[str]
+) -> None:
+    """Raise RetimingError('torque') if holding the arm still already exceeds τ_max."""
+    q = np.asarray(path(gp, 0), dtype=np.float64).reshape(gp.size, -1)
+    data = model.createData()
+    g = np.array([pin.computeGeneralizedGravity(model, data, qk) for qk in q])
+    ratio = np.abs(g) / tau
+    if np.any(ratio > 1.0):
+        i = int(np.flatnonzero((ratio > 1.0).any(axis=1))[0])
+        j = int(np.argmax(ratio[i]))
+        raise RetimingError(
+            f"torque limit infeasible: gravity alone needs {g[i, j]:+.3f} N*m at joint "
+            f"{joint_names[j]!r} (limit {tau[j]:.3f} N*m) at path gridpoint {i} "
+            f"(s = {gp[i]:.6g}), the first infeasible one of {gp.size}",
+            constraint="torque",
+            index=i,
+        )
+
+
+def _validate_path(robot: Any, path: Any) -> tuple[Any, np.ndarray | None]:
+    AbstractGeometricPath = _abstract_path_class()
+    if isinstance(path, AbstractGeometricPath):
+        if int(path.dof) != robot.nq:
+            raise InvalidInputError(f"path has dof {path.dof}, the robot has nq = {robot.nq}")
+        s0, s1 = (float(x) for x in path.path_interval)
+        if not (math.isfinite(s0) and math.isfinite(s1) and s1 > s0):
+            raise InvalidInputError(f"path interval must be finite and increasing, got {s0}, {s1}")
+        return path, None
+    w = _waypoints(path, robot.nq)
+    return chord_length_path(w), w
+
+
+def retime(
+    robot: Any,
+    path: Any,
+    *,
+    velocity_scale: float = 1.0,
+    acceleration_limit: Any = None,
+    acceleration_scale: float = 1.0,
+    torque_scale: float = 1.0,
+    torque: bool = True,
+    rate: float = 1000.0,
+    gridpoints: Any = None,
+    tolerance: float = 0.01,
+    max_tighten: int = 6,
+    velocity_limit: Any = None,
+    torque_limit: Any = None,
+) -> Trajectory:
+    """Time-optimal, verified timing of a joint path (TOPP-RA + independent checks).
+
+    Parameters
+    ----------
+    robot : hevc_otpa.Robot
+        Supplies the model (RNEA), joint names, position/velocity/effort limits.
+    path : toppra.interpolator.AbstractGeometricPath or (N, nq) array-like
+        The geometric path ``q(s)``. A path object exposing ``ss_waypoints``
+        (toppra's ``SplineInterpolator``, the smoothing stage's path) gets
+        :attr:`Trajectory.waypoint_times`. An array of waypoints is
+        interpolated by :func:`chord_length_path` — a cubic spline that does
+        **not** certify clearance between the waypoints.
+    velocity_scale, acceleration_scale, torque_scale : float
+        Factors (> 0) on the URDF velocity limits, the acceleration limits
+        and the URDF effort limits.
+    acceleration_limit : float or (nq,) array-like, optional
+        rad/s²; default :func:`default_acceleration_limit` (Panda datasheet
+        values; 2 × v_max otherwise).
+    torque : bool
+        Enforce (and verify) the torque limits.
+    rate : float
+        Output sampling rate, Hz: the samples are uniform over
+        ``[0, duration]`` with ``ceil(duration × rate)`` intervals.
+    gridpoints : int or (K,) array-like, optional
+        TOPP-RA grid (count or explicit values spanning the path interval).
+        Default: ``max(100, 10 × segments)`` (≤ 1000) uniform points plus the
+        path's ``ss_waypoints`` and, if it has them, its ``breakpoints``.
+    tolerance : float
+        Allowed relative excess over a velocity/acceleration/torque limit on
+        the samples (0.01 = 1 %). Positions must stay within the joint limits
+        up to 1e-6 rad (retiming cannot fix geometry).
+    max_tighten : int
+        Maximum number of tighten-and-resolve rounds after the first solve.
+    velocity_limit, torque_limit : float or (nq,) array-like, optional
+        Replace the URDF velocity (rad/s) / effort (N·m) limits before scaling.
+
+    Returns
+    -------
+    Trajectory
+        ``metrics`` holds ``duration``, per-joint and overall peak ratios
+        (``peak_velocity_ratio[_max]`` etc., relative to the nominal limits),
+        ``energy`` (J), ``tighten_iterations``, ``initial_peak_ratio`` (the
+        first TOPP-RA solution's peaks, i.e. the overshoot before tightening),
+        ``tighten_history``, ``gridpoints`` and ``toppra_time_s``;
+        ``limits`` the nominal and tightened limits.
+
+    Raises
+    ------
+    InvalidInputError
+        Malformed path, non-positive scale/rate/limit, NaN, nq mismatch.
+    RetimingError
+        ``constraint="position"``: the path leaves the joint limits (index =
+        sample); ``"torque"``: gravity alone exceeds an effort limit (index =
+        gridpoint) or TOPP-RA is infeasible only with the torque constraint;
+        ``"solver"``: TOPP-RA failed otherwise; ``"velocity"`` /
+        ``"acceleration"`` / ``"torque"`` with a sample index: still violated
+        after ``max_tighten`` rounds.
+    """
+    t_start = time.perf_counter()
+    rate = _positive_scalar(rate, "rate")
+    try:
+        tol = float(tolerance)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(f"tolerance must be a number >= 0, got {tolerance!r}") from exc
+    if not math.isfinite(tol) or tol < 0:
+        raise InvalidInputError(f"tolerance must be finite and >= 0, got {tolerance!r}")
+    if isinstance(max_tighten, bool) or not isinstance(max_tighten, (int, np.integer)):
+        raise InvalidInputError(f"max_tighten must be an int >= 0, got {max_tighten!r}")
+    if max_tighten < 0:
+        raise InvalidInputError(f"max_tighten must be >= 0, got {max_tighten}")
+    limits = resolve_limits(
+        robot,
+        velocity_scale=velocity_scale,
+        acceleration_limit=acceleration_limit,
+        acceleration_scale=acceleration_scale,
+        torque_scale=torque_scale,
+        torque=torque,
+        velocity_limit=velocity_limit,
+        torque_limit=torque_limit,
+    )
+    gpath, _ = _validate_path(robot, path)
+    gp = _make_gridpoints(gpath, gridpoints)
+    model = robot.model
+    names = list(robot.joint_names)
+    if limits.torque is not None:
+        _gravity_check(model, gpath, gp, limits.torque, names)
+
+    eff = {"velocity": limits.velocity.copy(), "acceleration": limits.acceleration.copy()}
+    if limits.torque is not None:
+        eff["torque"] = limits.torque.copy()
+    nominal = {"velocity": limits.velocity, "acceleration": limits.acceleration}
+    if limits.torque is not None:
+        nominal["torque"] = limits.torque
+    history: list[dict] = []
+    toppra_time = 0.0
+    lower = np.asarray(robot.lower, dtype=np.float64)
+    upper = np.asarray(robot.upper, dtype=np.float64)
+
+    for it in range(max_tighten + 1):
+        t0 = time.perf_counter()
+        sd, inst = _toppra_solve(
+            gpath, gp, eff["velocity"], eff["acceleration"], eff.get("torque"), model
+        )
+        toppra_time += time.perf_counter() - t0
+        if sd is None:
+            idx = _failure_index(inst)
+            constraint = "solver"
+            if eff.get("torque") is not None:
+                sd_free, _ = _toppra_solve(
+                    gpath, gp, eff["velocity"], eff["acceleration"], None, model
+                )
+                if sd_free is not None:
+                    constraint = "torque"
+            where = f" at path gridpoint {idx} (s = {gp[idx]:.6g})" if idx is not None else ""
+            raise RetimingError(
+                f"TOPP-RA found no feasible parameterisation{where} "
+                f"(constraint: {constraint}; tightening round {it}, {gp.size} gridpoints)",
+                constraint=constraint,
+                index=idx,
+                partial=history or None,
+            )
+        scaling = TimeScaling(gp, sd)
+        T = scaling.duration
+        t = _sample_times(T, rate)
+        s, sdot, sddot = scaling.evaluate(t)
+        p = np.asarray(gpath(s, 0), dtype=np.float64).reshape(t.size, -1)
+        dp = np.asarray(gpath(s, 1), dtype=np.float64).reshape(t.size, -1)
+        ddp = np.asarray(gpath(s, 2), dtype=np.float64).reshape(t.size, -1)
+        q = p
+        qd = dp * sdot[:, None]
+        qdd = ddp * (sdot * sdot)[:, None] + dp * sddot[:, None]
+        tau = _rnea_series(model, q, qd, qdd)
+
+        out = (q < lower - _POSITION_SLACK) | (q > upper + _POSITION_SLACK)
+        if out.any():
+            k, j = (int(x) for x in np.argwhere(out)[0])
+            raise RetimingError(
+                f"position limit violated by the path: joint {names[j]!r} reaches "
+                f"{q[k, j]:.6f} rad outside [{lower[j]:.6f}, {upper[j]:.6f}] at sample {k} "
+                f"(t = {t[k]:.4f} s, s = {s[k]:.6g})",
+                constraint="position",
+                index=k,
+            )
+        ratios = limit_ratios(qd, qdd, tau if limits.torque is not None else None, limits)
+        history.append(
+            {
+                "round": it,
+                "gridpoints": int(gp.size),
+                "duration": float(T),
+                **{f"{k}_ratio_max": float(r.max()) for k, r in ratios.items()},
+            }
+        )
+        violated = {k: r for k, r in ratios.items() if r.max() > 1.0 + tol}
+        if not violated:
+            break
+        if it == max_tighten:
+            kind = max(violated, key=lambda k: violated[k].max())
+            j = int(np.argmax(violated[kind]))
+            series = {"velocity": qd, "acceleration": qdd, "torque": tau}[kind]
+            k = int(np.argmax(np.abs(series[:, j])))
+            unit = {"velocity": "rad/s", "acceleration": "rad/s^2", "torque": "N*m"}[kind]
+            raise RetimingError(
+                f"{kind} limit still exceeded after {max_tighten} tightening rounds: joint "
+                f"{names[j]!r} reaches {abs(series[k, j]):.4f} {unit} "
+                f"(limit {nominal[kind][j]:.4f}, ratio {violated[kind][j]:.4f}) "
+                f"at sample {k} (t = {t[k]:.4f} s)",
+                constraint=kind,
+                index=k,
+                partial=history,
+            )
+        for kind, r in violated.items():
+            bad = r > 1.0 + tol
+            # Tighten by the measured overshoot, aiming at the nominal limit.
+            eff[kind] = np.where(bad, eff[kind] / r, eff[kind])
+        if it >= 1 and gp.size < _MAX_GRIDPOINTS:
+            gp = _refine(gp)
+
+    waypoint_times = None
+    ssw = getattr(gpath, "ss_waypoints", None)
+    if ssw is not None:
+        waypoint_times = scaling.time_at(np.asarray(ssw, dtype=np.float64))
+    first = history[0]
+    metrics = {
+        "duration": float(T),
+        **_ratio_metrics(ratios),
+        "energy": _energy(t, qd, tau),
+        "tighten_iterations": len(history) - 1,
+        "initial_peak_ratio": {
+            k.removesuffix("_ratio_max"): v for k, v in first.items() if k.endswith("_ratio_max")
+        },
+        "tighten_history": history,
+        "gridpoints": int(gp.size),
+        "toppra_time_s": toppra_time,
+    }
+    limits_d = {
+        **limits.as_dict(),
+        "position": {"lower": lower.tolist(), "upper": upper.tolist()},
+        "solver": {k: v.tolist() for k, v in eff.items()},
+        "velocity_scale": float(velocity_scale),
+        "acceleration_scale": float(acceleration_scale),
+        "torque_scale": float(torque_scale),
+        "tolerance": tol,
+    }
+    return Trajectory(
+        t=t,
+        q=q,
+        qd=qd,
+        qdd=qdd,
+        tau=tau,
+        joint_names=names,
+        limits=limits_d,
+        metrics=metrics,
+        stages={"retiming": time.perf_counter() - t_start},
+        waypoint_times=waypoint_times,
+        path=gpath,
+        scaling=scaling,
+    )
+
+
+# --------------------------------------------------------------------------
+# Reference: stop-at-every-waypoint trapezoidal timing
+# --------------------------------------------------------------------------
+
+
+def trapezoidal_timing(
+    robot: Any,
+    waypoints: Any,
+    *,
+    velocity_scale: float = 1.0,
+    acceleration_limit: Any = None,
+    acceleration_scale: float = 1.0,
+    rate: float = 1000.0,
+    velocity_limit: Any = None,
+) -> Trajectory:
+    """Stop-and-go reference timing along the joint-space polyline.
+
+    Each straight segment ``w_i → w_{i+1}`` is traversed from rest to rest
+    with the time-optimal trapezoidal (triangular when too short to reach
+    the cruise speed) profile of its path parameter: with
+    ``Δ = w_{i+1} - w_i``, cruise speed ``min_j v_j / |Δ_j|`` and
+    acceleration ``min_j a_j / |Δ_j|`` (per unit of the segment), so every
+    joint respects its velocity and acceleration limit and all joints start
+    and stop together. Torque limits are **not** enforced (``tau`` and the
+    torque ratio are reported).
+
+    Parameters
+    ----------
+    robot : hevc_otpa.Robot
+    waypoints : (W, nq) array-like
+        Repeated consecutive waypoints are passed with no pause.
+    velocity_scale, acceleration_limit, acceleration_scale, rate, velocity_limit
+        As in :func:`retime`.
+
+    Returns
+    -------
+    Trajectory
+        With ``path`` = a :class:`PolylinePath` (so :meth:`Trajectory.sample`
+        is exact), ``waypoint_times`` and the same ``metrics`` ratios.
+    """
+    t_start = time.perf_counter()
+    rate = _positive_scalar(rate, "rate")
+    limits = resolve_limits(
+        robot,
+        velocity_scale=velocity_scale,
+        acceleration_limit=acceleration_limit,
+        acceleration_scale=acceleration_scale,
+        torque=False,
+        velocity_limit=velocity_limit,
+    )
+    w_all = _waypoints(waypoints, robot.nq, "waypoints")
+    moving = np.abs(np.diff(w_all, axis=0)).max(axis=1) > 0
+    keep = np.concatenate(([True], moving))
+    w = w_all[keep]
+    if w.shape[0] < 2:
+        raise InvalidInputError("waypoints must not all be equal (nothing to time)")
+    # Index of each input waypoint in the de-duplicated polyline.
+    which = np.cumsum(keep) - 1
+    path = PolylinePath(w)
+    gps: list[float] = [0.0]
+    vels: list[float] = [0.0]
+    for i, d in enumerate(np.abs(np.diff(w, axis=0))):
+        nz = d > 0
+        vs = float(np.min(limits.velocity[nz] / d[nz]))  # segment units / s
+        acc = float(np.min(limits.acceleration[nz] / d[nz]))  # segment units / s²
+        s_acc = 0.5 * vs * vs / acc  # distance to reach cruise speed
+        if 2.0 * s_acc < 1.0:
+            gps += [i + s_acc, i + 1.0 - s_acc, i + 1.0]
+            vels += [vs, vs, 0.0]
+        else:  # triangular: peak speed sqrt(acc) reached at mid-segment
+            gps += [i + 0.5, i + 1.0]
+            vels += [math.sqrt(acc), 0.0]
+    scaling = TimeScaling(gps, vels)
+    T = scaling.duration
+    t = _sample_times(T, rate)
+    s, sdot, sddot = scaling.evaluate(t)
+    q = path(s, 0)
+    dp = path(s, 1)
+    qd = dp * sdot[:, None]
+    qdd = dp * sddot[:, None]
+    tau = _rnea_series(robot.model, q, qd, qdd)
+    lim_t = RetimeLimits(
+        limits.velocity,
+        limits.acceleration,
+        np.asarray(robot.effort_limit, dtype=np.float64),
+    )
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratios = limit_ratios(qd, qdd, tau, lim_t)
+    metrics = {
+        "duration": float(T),
+        **_ratio_metrics(ratios),
+        "energy": _energy(t, qd, tau),
+        "tighten_iterations": 0,
+    }
+    return Trajectory(
+        t=t,
+        q=q,
+        qd=qd,
+        qdd=qdd,
+        tau=tau,
+        joint_names=list(robot.joint_names),
+        limits={
+            **limits.as_dict(),
+            "velocity_scale": float(velocity_scale),
+            "acceleration_scale": float(acceleration_scale),
+        },
+        metrics=metrics,
+        stages={"retiming": time.perf_counter() - t_start},
+        waypoint_times=scaling.time_at(path.ss_waypoints)[which],
+        path=path,
+        scaling=scaling,
+    )
