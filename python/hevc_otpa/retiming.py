@@ -359,12 +359,19 @@ def _make_gridpoints(path: Any, gridpoints: Any) -> np.ndarray:
     s0, s1 = (float(x) for x in path.path_interval)
     ssw = getattr(path, "ss_waypoints", None)
     if gridpoints is None:
-        n_seg = 0 if ssw is None else max(len(ssw) - 1, 0)
-        n = int(min(max(100, 10 * n_seg), 1000))
+        bp = getattr(path, "breakpoints", None)
+        if bp is not None:
+            # a spline: its second derivative changes at the breakpoints only
+            n = int(min(max(100, 8 * (len(bp) - 1)), 1000))
+            extras = (bp,)
+        else:
+            n_seg = 0 if ssw is None else max(len(ssw) - 1, 0)
+            n = int(min(max(100, 10 * n_seg), 1000))
+            extras = (ssw,)
         gp = np.linspace(s0, s1, n + 1)
-        # Put the waypoints and any spline breakpoints on the grid: the path's
+        # Put the waypoints or spline breakpoints on the grid: the path's
         # second derivative changes there.
-        for extra in (ssw, getattr(path, "breakpoints", None)):
+        for extra in extras:
             if extra is not None:
                 e = np.asarray(extra, dtype=np.float64).reshape(-1)
                 gp = np.union1d(gp, np.clip(e[np.isfinite(e)], s0, s1))
@@ -537,8 +544,10 @@ def retime(
         ``[0, duration]`` with ``ceil(duration × rate)`` intervals.
     gridpoints : int or (K,) array-like, optional
         TOPP-RA grid (count or explicit values spanning the path interval).
-        Default: ``max(100, 10 × segments)`` (≤ 1000) uniform points plus the
-        path's ``ss_waypoints`` and, if it has them, its ``breakpoints``.
+        Default: for a spline with ``breakpoints`` (the smoothing stage's
+        path), ``max(100, 8 × spans)`` uniform points plus the breakpoints;
+        otherwise ``max(100, 10 × segments)`` plus the ``ss_waypoints``
+        (≤ 1000 uniform points either way).
     tolerance : float
         Allowed relative excess over a velocity/acceleration/torque limit on
         the samples (0.01 = 1 %). Positions must stay within the joint limits

@@ -42,6 +42,9 @@ fn lin_offsets<const D: usize>(lat: &Lattice<D>, rules: &Rules<D>) -> Vec<isize>
         .collect()
 }
 
+/// Steps after which a 3D diagonal jump stops at a (valid) node.
+const MAX_DIAGONAL_STEPS: usize = 16;
+
 /// Generic-D Jump Point Search, one node at a time.
 pub(super) struct JpsN<'a, const D: usize> {
     lat: &'a Lattice<D>,
@@ -160,12 +163,21 @@ impl<const D: usize> Expand for JpsN<'_, D> {
             return self.scan_line(id, m);
         }
         let mut x = id;
+        let mut steps = 0usize;
         loop {
             if !self.move_ok(x, m) {
                 return None;
             }
             x = (x as isize + self.lin[m]) as u32;
             if self.targets.contains(x) {
+                return Some(x);
+            }
+            steps += 1;
+            // Bounded jumping: in 3D a diagonal jump re-scans its 2D and
+            // straight sub-directions at every step (O(n²) nodes per jump in
+            // open space). Stopping early only adds a jump point — every
+            // node may be one — so the search stays optimal on the lattice.
+            if D == 3 && steps >= MAX_DIAGONAL_STEPS {
                 return Some(x);
             }
             if !(D == 3 && self.lat.is_interior(x)) {
