@@ -38,6 +38,22 @@ class CoreGrid:
         weights: list[float] | None = None,
     ) -> tuple[npt.NDArray[np.float64], int, int, int, float]:
         """(path (K, d), expanded, generated, los_checks, runtime_s)."""
+    def plan_hybrid(
+        self,
+        start_pose: list[float],
+        goal: list[float],
+        goal_heading: float | None,
+        clearance: float,
+        turning_radius: float,
+        step: float,
+        heading_bins: int = 72,
+        reverse: bool = False,
+        reverse_cost: float = 2.0,
+        max_expansions: int | None = None,
+        timeout: float | None = None,
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int8], int, int, int, float, float]:
+        """Hybrid A* (2D): (poses (K, 3) x, y, heading; directions (K-1,) ±1;
+        expanded, generated, los_checks, runtime_s, arc_length_m)."""
     def plan_many(
         self,
         method_name: str,

@@ -19,6 +19,7 @@ use crate::error::Error;
 use crate::grid::Grid;
 use crate::los::{line_of_sight, point_valid_zero};
 use crate::search::hevc::{hevc, Lattice, Weights};
+use crate::search::hybrid_astar::{hybrid_astar, HybridConfig, HybridQuery};
 use crate::search::visgraph::{visgraph, VisGraph};
 use crate::search::{
     astar::astar, theta::theta_star, theta::Variant, Limits, Plan, Query, Workspace,
@@ -557,6 +558,103 @@ impl CoreGrid {
             detached(py, move || planner.run_tls(&g, &q).map(|p| raw(&g, p)))?
         });
         plan_tuple(py, r.map_err(|e| to_py_err(py, e))?, self.ndim())
+    }
+
+    /// Hybrid A* for a car-like disc robot (2D only; see
+    /// `rust/src/search/hybrid_astar.rs`). Lengths in metres, angles in radians.
+    /// Returns (poses (K, 3), directions (K-1,) int8, expanded, generated,
+    /// los_checks, runtime_s, arc_length_m).
+    #[pyo3(signature = (start_pose, goal, goal_heading, clearance, turning_radius, step,
+                        heading_bins=72, reverse=false, reverse_cost=2.0,
+                        max_expansions=None, timeout=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn plan_hybrid<'py>(
+        &self,
+        py: Python<'py>,
+        start_pose: Vec<f64>,
+        goal: Vec<f64>,
+        goal_heading: Option<f64>,
+        clearance: f64,
+        turning_radius: f64,
+        step: f64,
+        heading_bins: i64,
+        reverse: bool,
+        reverse_cost: f64,
+        max_expansions: Option<i64>,
+        timeout: Option<f64>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let AnyGrid::G2(g) = &self.inner else {
+            return Err(bad(py, "hybrid A* is 2D only, got a 3D grid".into()));
+        };
+        let lim = limits(py, max_expansions, timeout)?;
+        if start_pose.len() != 3 {
+            return Err(bad(
+                py,
+                format!(
+                    "start_pose must be (x, y, heading), got {} values",
+                    start_pose.len()
+                ),
+            ));
+        }
+        finite(py, "start_pose", &start_pose)?;
+        finite(py, "goal", &goal)?;
+        for (name, v) in [("turning_radius", turning_radius), ("step", step)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(bad(
+                    py,
+                    format!("{name} must be finite and > 0 metres, got {v}"),
+                ));
+            }
+        }
+        if !(1..=65536).contains(&heading_bins) {
+            return Err(bad(
+                py,
+                format!("heading_bins must be in 1..=65536, got {heading_bins}"),
+            ));
+        }
+        let q = query::<2>(py, g, &start_pose[..2], &goal, clearance, lim)?;
+        let res = g.resolution();
+        let hq = HybridQuery {
+            start: [q.start[0], q.start[1], start_pose[2]],
+            goal: q.goal,
+            goal_heading,
+            delta: q.delta,
+            limits: lim,
+        };
+        let cfg = HybridConfig {
+            turning_radius: turning_radius / res,
+            step: step / res,
+            heading_bins: heading_bins as usize,
+            reverse,
+            reverse_cost,
+            ..HybridConfig::default()
+        };
+        let g = g.clone();
+        let r = detached(py, move || {
+            hybrid_astar(&g, &hq, &cfg).map(|p| {
+                let mut flat = Vec::with_capacity(p.poses.len() * 3);
+                for u in &p.poses {
+                    let w = g.to_world(&[u[0], u[1]]);
+                    flat.extend_from_slice(&[w[0], w[1], u[2]]);
+                }
+                (flat, p.directions, p.stats, p.length * res)
+            })
+        })?
+        .map_err(|e| to_py_err(py, e))?;
+        let (flat, dirs, stats, length) = r;
+        let k = flat.len() / 3;
+        let poses = flat.into_pyarray(py).reshape([k, 3])?;
+        Ok((
+            poses,
+            dirs.into_pyarray(py),
+            stats.expanded,
+            stats.generated,
+            stats.los_checks,
+            stats.runtime_s,
+            length,
+        )
+            .into_pyobject(py)?
+            .into_any())
     }
 
     /// Many queries in parallel (rayon, GIL released). Returns a list with, per

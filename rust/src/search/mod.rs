@@ -9,6 +9,7 @@ pub mod astar;
 pub mod graph;
 pub mod heap;
 pub mod hevc;
+pub mod hybrid_astar;
 pub mod theta;
 pub mod visgraph;
 
