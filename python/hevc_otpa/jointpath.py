@@ -115,8 +115,21 @@ def _push(
     max_step: float,
     tol: float,
 ) -> tuple[np.ndarray, float, int]:
-    """Null-space ascent of the arm clearance at a fixed ee target."""
-    c, g = robot.clearance(q, grid)
+    """Null-space ascent of the arm clearance at a fixed ee target.
+
+    The direction is the null-space projection of Σ_i w_i ∇c_i over the
+    spheres below ``want`` (w_i = want − c_i): pushing only the single
+    closest sphere zig-zags when two of them compete (e.g. a wrist between
+    an instrument and a tray wall)."""
+
+    cap = want + float(robot.collision_spheres.radii.max()) + 1e-9  # values above want are not used
+
+    def evaluate(qv: np.ndarray) -> tuple[float, np.ndarray]:
+        vals, grads = robot.clearance(qv, grid, return_all=True, cap=cap)
+        w = np.maximum(want - vals, 0.0)
+        return float(vals.min()), (w @ grads if w.any() else grads[int(np.argmin(vals))])
+
+    c, g = evaluate(q)
     n = 0
     step = max_step
     while c < want and n < iters and step > 1e-4:
@@ -132,7 +145,7 @@ def _push(
         if not sol.success or sol.pos_error > tol:
             step *= 0.5
             continue
-        c2, g2 = robot.clearance(sol.q, grid)
+        c2, g2 = evaluate(sol.q)
         if c2 > c:
             q, c, g = sol.q, c2, g2
         else:

@@ -21,6 +21,7 @@ __all__ = [
     "curvature_var",
     "mean_curvature",
     "path_length",
+    "resample",
     "turn_angles",
     "turn_total",
 ]
@@ -84,3 +85,18 @@ def curvature_var(path) -> float:
         return 0.0
     mean = (k * w).sum() / total
     return float((w * (k - mean) ** 2).sum() / total)
+
+
+def resample(path, step: float) -> np.ndarray:
+    """The polyline resampled at arc-length spacing ``step`` (ends kept), (M, d).
+
+    Use it before comparing curvature statistics of paths that were sampled
+    differently: the discrete curvature of a corner grows as 1/spacing.
+    """
+    p = _clean(path)
+    if len(p) < 2:
+        return p.copy()
+    cum = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))]
+    n = max(1, int(np.ceil(cum[-1] / float(step))))
+    s = np.linspace(0.0, cum[-1], n + 1)
+    return np.stack([np.interp(s, cum, p[:, j]) for j in range(p.shape[1])], axis=1)

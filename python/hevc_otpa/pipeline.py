@@ -88,19 +88,36 @@ def scene_grid(scene: Any, resolution: float, bounds: Any) -> Any:
     return grid
 
 
-def sampled_clearance(robot: Any, grid: Any, Q: np.ndarray, cap: float = 0.5) -> np.ndarray:
-    """Exact min over the moving spheres of ``min(D(c_i(q)), cap) − r_i`` for each row
-    of Q (T, nq) → (T,), metres."""
+def sampled_clearance(robot: Any, grid: Any, Q: np.ndarray) -> np.ndarray:
+    """Exact min over the moving spheres of ``D(c_i(q)) − r_i`` for each row of
+    Q (T, nq) → (T,), metres.
+
+    The grid's cell-centre EDT bounds which spheres can be the closest one;
+    only those get the exact (capped) distance, so the minimum is exact.
+    """
+    from .collision import _grid_bounds
+
     chk = robot._collision()
     model, data = robot.model, robot.data
+    Q = np.atleast_2d(np.asarray(Q, dtype=np.float64))
     idx = chk._env_moving
     H = np.empty((len(Q), model.njoints, 4, 4))
     for t, q in enumerate(Q):
         pin.forwardKinematics(model, data, q)
         H[t] = chk._placements(data)
-    C = chk.centres_from_placements(H)[:, idx].reshape(-1, 3)
-    d, _ = grid._core.clearance(C, cap)
-    return (d.reshape(len(Q), -1) - chk.radii[idx][None]).min(axis=1)
+    C = chk.centres_from_placements(H)[:, idx]  # (T, E, 3)
+    T, E = C.shape[:2]
+    r = chk.radii[idx][None]
+    lb, ub = _grid_bounds(grid)(C.reshape(-1, 3))
+    lb, ub = lb.reshape(T, E) - r, ub.reshape(T, E) - r
+    best = ub.min(axis=1, keepdims=True)  # the true minimum is <= this
+    cand = lb <= best
+    cap = float((best + r.max()).max()) + 1e-9
+    t_i, e_i = np.nonzero(cand)
+    d, _ = grid._core.clearance(C[t_i, e_i], cap)
+    out = np.full((T, E), np.inf)
+    out[t_i, e_i] = np.minimum(d, cap) - r[0, e_i]
+    return out.min(axis=1)
 
 
 def _goal(robot: Any, goal: Any, kind: str | None) -> tuple[str, np.ndarray]:
