@@ -624,6 +624,20 @@ def retime(
         sd, inst = _toppra_solve(
             gpath, gp, eff["velocity"], eff["acceleration"], eff.get("torque"), model
         )
+        for _retry in range(2):
+            # seidel's 2-variable LP is numerically fragile on some intervals
+            # (seen on the last interval of rest-to-rest splines, where the
+            # path derivatives vanish): refine the grid around the failure
+            if sd is not None:
+                break
+            idx = _failure_index(inst)
+            if idx is None:
+                break
+            a, b = gp[max(idx - 1, 0)], gp[min(idx + 1, gp.size - 1)]
+            gp = _dedupe(np.union1d(gp, np.linspace(a, b, 7)), gp[-1] - gp[0])
+            sd, inst = _toppra_solve(
+                gpath, gp, eff["velocity"], eff["acceleration"], eff.get("torque"), model
+            )
         toppra_time += time.perf_counter() - t0
         if sd is None:
             idx = _failure_index(inst)
@@ -694,7 +708,7 @@ def retime(
         for kind, r in violated.items():
             bad = r > 1.0 + tol
             # Tighten by the measured overshoot, aiming at the nominal limit.
-            eff[kind] = np.where(bad, eff[kind] / r, eff[kind])
+            eff[kind] = np.divide(eff[kind], r, out=eff[kind].copy(), where=bad)
         if it >= 1 and gp.size < _MAX_GRIDPOINTS:
             gp = _refine(gp)
 

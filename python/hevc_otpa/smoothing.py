@@ -202,8 +202,9 @@ class Certificate:
     safe: bool
     chords: int
     max_deviation: float
-    failed_at: float | None = None  # s of the first failing chord
+    failed_at: float | None = None  # s where the first failing chord starts
     reason: str = ""
+    failed_end: float | None = None  # and ends
 
 
 def _checker(robot: Any):
@@ -218,11 +219,14 @@ def certify_path(
     *,
     max_deviation: float = 0.003,
     self_margin: float = 0.0,
+    max_split: int = 4,
 ) -> Certificate:
     """Certify every point of a B-spline path Δ-safe by a chord cover (module doc).
 
     Chords are grown span by span while the deviation bound stays below
-    ``max_deviation`` (m); a span whose bound alone exceeds it is split.
+    ``max_deviation`` (m); a span whose bound alone exceeds it is split. A
+    chord that fails is halved (up to ``max_split`` times) before the curve
+    is declared unsafe: the failure may come from the allowance, not the curve.
     """
     chk = _checker(robot)
     rho = chk.rho[chk.moving] if grid is not None else chk.rho
@@ -262,17 +266,27 @@ def certify_path(
             j += 1
         pieces.append((s0, bp[j], *best))
         k = j
-    ends = np.array([[a, b] for a, b, _, _ in pieces])
-    Q = path(ends.ravel()).reshape(len(pieces), 2, -1)
     worst = 0.0
-    for (a, _, e_env, e_all), (qa, qb) in zip(pieces, Q, strict=True):
+    n_chords = 0
+    stack = [(a, b, e_env, e_all, 0) for a, b, e_env, e_all in reversed(pieces)]
+    while stack:
+        a, b, e_env, e_all, depth = stack.pop()
+        qa, qb = path(np.array([a, b]))
         cert = robot.certify_segment(
             qa, qb, grid, clearance + e_env, self_margin=self_margin + 2.0 * e_all
         )
-        worst = max(worst, e_env)
-        if not cert.safe:
-            return Certificate(False, len(pieces), worst, float(a), cert.reason)
-    return Certificate(True, len(pieces), worst)
+        if cert.safe:
+            n_chords += 1
+            worst = max(worst, e_env)
+            continue
+        if depth < max_split and e_env > 0.0:
+            # the allowance may be what failed: halving a chord quarters it
+            m = 0.5 * (a + b)
+            stack.append((m, b, *dev(m, b), depth + 1))
+            stack.append((a, m, *dev(a, m), depth + 1))
+            continue
+        return Certificate(False, n_chords, worst, float(a), cert.reason, float(b))
+    return Certificate(True, n_chords, worst)
 
 
 def _resample(Q: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray, float]:
@@ -399,6 +413,8 @@ def smooth(
     max_trust_region: float = 0.4,
     min_trust_region: float = 0.005,
     max_iterations: int = 12,
+    max_rounds: int = 3,
+    slack_weight: float = 1e5,
     tolerance: float = 0.01,
     max_deviation: float = 0.003,
     self_margin: float = 0.0,
@@ -430,7 +446,14 @@ def smooth(
         ``trust_region``, halved on a rejected step, doubled (up to
         ``max_trust_region``) on an accepted one.
     max_iterations : int
-        QPs solved at most (0: fit and certify only).
+        QPs per round (0: fit and certify only).
+    slack_weight : float
+        ℓ1 penalty (per metre) on the slack of the soft constraints of
+        samples below Δ + margin/2 (restoring clearance).
+    max_rounds : int
+        SQP rounds: a round whose result fails the certificate adds
+        constraint samples along the failing chord and continues (with half
+        the QP budget).
     tolerance : float
         Stop when an accepted step lowers ∫‖θ''‖² by less than this fraction.
     max_deviation : float
@@ -518,12 +541,6 @@ def smooth(
     free = np.arange(3, n)  # control points C_3..C_{n-1}
     nf = len(free)
     lin = _Linearizer(robot, grid, cap=delta + activation + _checker(robot).rmax + 1e-9)
-    # sample points: s_j = (span i, u)
-    us = (np.arange(samples_per_span) + 0.5) / samples_per_span
-    span_i = np.repeat(np.arange(n), samples_per_span)
-    span_u = np.tile(us, n)
-    s_samples = (span_i + span_u) * current.h
-    Bs = _basis(span_u, 0)  # (T, 4)
     radius = float(trust_region)
     settings = clarabel.DefaultSettings()
     settings.verbose = False
@@ -536,14 +553,25 @@ def smooth(
     Pqp = sp.kron(sp.identity(nq), 2.0 * E_ff, format="csc")
     Pqp = sp.triu(Pqp, format="csc")
 
-    # constraint sample → (free variable column, basis weight) for θ(s_j) = Σ_k B_k C_{i+k}
-    ci = span_i[:, None] + np.arange(4)[None]  # (T, 4) control-point index
-    is_free = (ci >= 3) & (ci < n)
-    fidx = np.where(is_free, ci - 3, 0)
+    # constraint samples s_j (span i, local u); certificate failures add more
+    us = (np.arange(samples_per_span) + 0.5) / samples_per_span
+    S: dict[str, np.ndarray] = {}
 
-    def linearize(path: BSplinePath) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def set_samples(s_new: np.ndarray) -> None:
+        x = np.clip(s_new / current.h, 0.0, n - 1e-12)
+        i = np.floor(x).astype(np.int64)
+        S["s"], S["i"] = s_new, i
+        S["B"] = _basis(x - i, 0)  # (T, 4)
+        ci = i[:, None] + np.arange(4)[None]  # (T, 4) control-point index
+        S["ci"] = ci
+        S["free"] = (ci >= 3) & (ci < n)
+        S["fidx"] = np.where(S["free"], ci - 3, 0)
+
+    set_samples((np.repeat(np.arange(n), samples_per_span) + np.tile(us, n)) * current.h)
+
+    def linearize(path: BSplinePath) -> tuple[np.ndarray, np.ndarray, Any]:
         t0 = time.perf_counter()
-        Qs = path(s_samples)
+        Qs = path(S["s"])
         vals, grad = lin(Qs)
         info.linearize_time += time.perf_counter() - t0
         return Qs, vals, grad
@@ -551,77 +579,123 @@ def smooth(
     iterate = current
     accepted: list[BSplinePath] = []
     Qs, vals, grads = linearize(iterate)
+    # the sampled check asks for Δ + margin/2, or what the fixed end
+    # configurations allow (a goal can sit closer than that to an obstacle)
+    ends = lin(np.array([Q[0], Q[-1]]))[0].min()
+    accept_at = delta + max(0.0, min(0.5 * margin, 0.5 * (ends - delta)))
     fixed_rows = np.r_[0:3, n : n + 3]
     qlin = (2.0 * (E_fx @ iterate.control[fixed_rows])).T.ravel()
     eye = sp.identity(nq * nf, format="csc")
-    while info.iterations < max_iterations:
-        t_lp, e_lp = np.nonzero(vals < delta + activation)
-        m_lin = len(t_lp)
-        G = grads(t_lp, e_lp)  # (m, nq)
-        v = vals[t_lp, e_lp]
-        target = np.minimum(delta + margin, v)
-        # g·θ(s) ≥ target − v + g·θ_k(s); θ(s) = Σ_free B C_free + Σ_fixed B C_fixed
-        W = np.where(is_free, Bs, 0.0)[t_lp]  # (m, 4)
-        Cfix = np.where(is_free[..., None], 0.0, iterate.control[ci])[t_lp]  # (m, 4, nq)
-        const = np.einsum("mk,mkj,mj->m", Bs[t_lp], Cfix, G)
-        rhs = target - v + np.einsum("mj,mj->m", G, Qs[t_lp]) - const
-        rows = np.broadcast_to(np.arange(m_lin)[:, None, None], (m_lin, 4, nq))
-        cols = np.arange(nq)[None, None, :] * nf + fidx[t_lp][:, :, None]
-        coef = -(W[:, :, None] * G[:, None, :])
-        keep = np.broadcast_to(is_free[t_lp][:, :, None], coef.shape)
-        A_lin = sp.csc_matrix((coef[keep], (rows[keep], cols[keep])), shape=(m_lin, nq * nf))
-        x0 = iterate.control[free].T.ravel()
-        lo = np.maximum(lower[free].T.ravel(), x0 - radius)
-        hi = np.minimum(upper[free].T.ravel(), x0 + radius)
-        A = sp.vstack([A_lin, eye, -eye], format="csc")
-        b = np.concatenate([-rhs, hi, -lo])
-        t0 = time.perf_counter()
-        solver = clarabel.DefaultSolver(
-            Pqp, qlin, A, b, [clarabel.NonnegativeConeT(len(b))], settings
-        )
-        sol = solver.solve()
-        info.qp_time += time.perf_counter() - t0
-        info.iterations += 1
-        status = str(sol.status)
-        record: dict[str, Any] = {"status": status, "radius": radius, "constraints": m_lin}
-        info.history.append(record)
-        if "Solved" not in status:
-            radius /= 2
-            if radius < min_trust_region:
+    budget = max_iterations
+    for _round in range(max_rounds):
+        while info.iterations < budget:
+            t_lp, e_lp = np.nonzero(vals < delta + activation)
+            m_lin = len(t_lp)
+            G = grads(t_lp, e_lp)  # (m, nq)
+            v = vals[t_lp, e_lp]
+            # keep the current iterate feasible where it is clear; where it is
+            # not, ask for what a step inside the trust region can give
+            # clear samples: hard, never worse than now (so the current iterate
+            # is feasible); samples below Δ + margin/2 (restoring): soft, with
+            # an ℓ1-penalised slack asking for Δ + margin
+            soft = v < accept_at
+            target = np.where(soft, delta + margin, np.minimum(delta + margin, v))
+            # g·θ(s) ≥ target − v + g·θ_k(s); θ(s) = Σ_free B C_free + Σ_fixed B C_fixed
+            Bt, fr = S["B"][t_lp], S["free"][t_lp]
+            W = np.where(fr, Bt, 0.0)  # (m, 4)
+            Cfix = np.where(fr[..., None], 0.0, iterate.control[S["ci"][t_lp]])  # (m, 4, nq)
+            const = np.einsum("mk,mkj,mj->m", Bt, Cfix, G)
+            rhs = target - v + np.einsum("mj,mj->m", G, Qs[t_lp]) - const
+            rows = np.broadcast_to(np.arange(m_lin)[:, None, None], (m_lin, 4, nq))
+            cols = np.arange(nq)[None, None, :] * nf + S["fidx"][t_lp][:, :, None]
+            coef = -(W[:, :, None] * G[:, None, :])
+            keep = np.broadcast_to(fr[:, :, None], coef.shape)
+            ns = int(soft.sum())
+            nx = nq * nf
+            slack_rows = np.flatnonzero(soft)
+            A_lin = sp.csc_matrix(
+                (
+                    np.r_[coef[keep], -np.ones(ns)],
+                    (np.r_[rows[keep], slack_rows], np.r_[cols[keep], nx + np.arange(ns)]),
+                ),
+                shape=(m_lin, nx + ns),
+            )
+            x0 = iterate.control[free].T.ravel()
+            lo = np.maximum(lower[free].T.ravel(), x0 - radius)
+            hi = np.minimum(upper[free].T.ravel(), x0 + radius)
+            eye_x = sp.hstack([eye, sp.csc_matrix((nx, ns))], format="csc")
+            neg_s = sp.hstack([sp.csc_matrix((ns, nx)), -sp.identity(ns)], format="csc")
+            A = sp.vstack([A_lin, eye_x, -eye_x, neg_s], format="csc")
+            b = np.concatenate([-rhs, hi, -lo, np.zeros(ns)])
+            P = sp.block_diag([Pqp, sp.csc_matrix((ns, ns))], format="csc")
+            qv = np.r_[qlin, np.full(ns, slack_weight)]
+            t0 = time.perf_counter()
+            solver = clarabel.DefaultSolver(
+                P, qv, A, b, [clarabel.NonnegativeConeT(len(b))], settings
+            )
+            sol = solver.solve()
+            info.qp_time += time.perf_counter() - t0
+            info.iterations += 1
+            status = str(sol.status)
+            record: dict[str, Any] = {"status": status, "radius": radius, "constraints": m_lin}
+            info.history.append(record)
+            if "Solved" not in status:
+                radius /= 2
+                if radius < min_trust_region:
+                    break
+                continue
+            Cn = iterate.control.copy()
+            Cn[free] = np.asarray(sol.x)[:nx].reshape(nq, nf).T
+            Cn = np.clip(Cn, lower, upper)
+            cand = BSplinePath(Cn, L)
+            e_new, e_old = cand.energy(), iterate.energy()
+            record["energy"] = e_new
+            Qc, vc, gc = linearize(cand)
+            # sampled check (the certificate comes at the end of the round);
+            # while the iterate is not clear, a step that raises the worst
+            # clearance is kept
+            safe_now = vals.min() >= accept_at
+            if vc.min() < accept_at and (safe_now or vc.min() <= vals.min()):
+                record["rejected"] = f"sampled clearance {vc.min():.4f} m"
+                radius /= 2
+                if radius < min_trust_region:
+                    break
+                continue
+            info.accepted += 1
+            accepted.append(cand)
+            iterate, Qs, vals, grads = cand, Qc, vc, gc
+            radius = min(2 * radius, max_trust_region)
+            if vc.min() >= accept_at and e_old - e_new <= tolerance * e_old:
                 break
-            continue
-        Cn = iterate.control.copy()
-        Cn[free] = np.asarray(sol.x).reshape(nq, nf).T
-        Cn = np.clip(Cn, lower, upper)
-        cand = BSplinePath(Cn, L)
-        e_new, e_old = cand.energy(), iterate.energy()
-        record["energy"] = e_new
-        Qc, vc, gc = linearize(cand)
-        # sampled check (the certificate comes once, at the end); while the
-        # start is not clear, a step that raises the worst clearance is kept
-        safe_now = vals.min() >= delta + 0.5 * margin
-        if vc.min() < delta + 0.5 * margin and (safe_now or vc.min() <= vals.min()):
-            record["rejected"] = f"sampled clearance {vc.min():.4f} m"
-            radius /= 2
-            if radius < min_trust_region:
-                break
-            continue
-        info.accepted += 1
-        accepted.append(cand)
-        iterate, Qs, vals, grads = cand, Qc, vc, gc
-        radius = min(2 * radius, max_trust_region)
-        if vc.min() >= delta + 0.5 * margin and e_old - e_new <= tolerance * e_old:
+        # certify this round's result; a failure adds constraint samples
+        # along the failing chord and the SQP continues from there
+        if not accepted:
             break
-
-    # certify the last accepted iterate; walk back on failure (the start
-    # spline, certified above, is the last resort before the polyline)
-    for cand in [*reversed(accepted), current]:
-        c_cert = certify(cand)
+        c_cert = certify(accepted[-1])
         cert = c_cert
-        info.history.append({"certify": c_cert.safe, "reason": c_cert.reason})
+        info.history.append(
+            {"certify": c_cert.safe, "reason": c_cert.reason, "failed_at": c_cert.failed_at}
+        )
         if c_cert.safe:
-            best, best_cert = cand, c_cert
+            best, best_cert = accepted[-1], c_cert
             break
+        if c_cert.failed_at is None or c_cert.failed_end is None or _round == max_rounds - 1:
+            break
+        f0, f1 = c_cert.failed_at, c_cert.failed_end
+        extra = np.linspace(f0, f1, 9)
+        set_samples(np.union1d(S["s"], extra))
+        Qs, vals, grads = linearize(iterate)
+        budget = info.iterations + max_iterations // 2
+        radius = max(radius, trust_region)
+
+    if best is None:  # walk back through the earlier iterates and the start spline
+        for cand in [*reversed(accepted[:-1]), current]:
+            c_cert = certify(cand)
+            cert = c_cert
+            info.history.append({"certify": c_cert.safe, "reason": c_cert.reason})
+            if c_cert.safe:
+                best, best_cert = cand, c_cert
+                break
 
     info.total_time = time.perf_counter() - t_start
     if best is not None:
