@@ -1,0 +1,116 @@
+"""The dynamic window approach (Fox, Burgard & Thrun 1997) as a local planner.
+
+The robot is driven as a unicycle (speed v ≥ 0 along its heading θ, turn
+rate ω) inside the same limits as every other executor: ``v ≤ v_max``,
+``|ω| ≤ omega_max``, ``|dω/dt| ≤ alpha_max`` and — the 2D bound all robots
+share — the change of the velocity *vector* over a step at most
+``a_max · dt``. Every control step the window of reachable (v, ω) is
+sampled, each pair is rolled out at constant (v, ω) over ``horizon``
+seconds, rollouts whose clearance (static map exact via ``grid.clearance``,
+discs predicted at constant velocity; minus half the sample spacing, since
+D is 1-Lipschitz) falls below the robot radius, or that could not stop
+before it (``v ≤ sqrt(2 a_max · (clearance − R))``), are rejected, and the
+rest are scored by heading to the carrot point on the global path,
+clearance and speed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["DWAConfig", "dwa_command"]
+
+
+@dataclass(frozen=True)
+class DWAConfig:
+    """DWA parameters. Weights are on terms normalised to [0, 1].
+
+    horizon, step : float
+        Rollout duration and sample spacing, seconds.
+    n_v, n_w : int
+        Samples of the window in speed and turn rate.
+    heading, clearance, velocity : float
+        Score weights (Fox et al.'s α, β, γ).
+    clearance_cap : float
+        Clearance above ``R + clearance_cap`` (metres) scores 1.
+    lookahead : float
+        Carrot distance along the global path, metres.
+    """
+
+    horizon: float = 1.5
+    step: float = 0.1
+    n_v: int = 6
+    n_w: int = 11
+    heading: float = 1.0
+    clearance: float = 0.4
+    velocity: float = 0.4
+    clearance_cap: float = 0.6
+    lookahead: float = 1.0
+
+
+def dwa_command(
+    p, theta, v, w, carrot, goal, grid, discs, radius, limits, dt, cfg: DWAConfig
+) -> tuple[float, float, bool]:
+    """One DWA decision → (v', ω', ok). ``ok`` False: no admissible rollout;
+    (v', ω') is then the rollout with the largest clearance (the caller
+    compares it with braking)."""
+    a, vmax = limits.a_max, limits.v_max
+    vs = np.linspace(max(0.0, v - a * dt), min(vmax, v + a * dt), cfg.n_v)
+    ws = np.linspace(
+        max(-limits.omega_max, w - limits.alpha_max * dt),
+        min(limits.omega_max, w + limits.alpha_max * dt),
+        cfg.n_w,
+    )
+    V, W = (x.ravel() for x in np.meshgrid(vs, ws, indexing="ij"))
+    # the 2D acceleration bound over this step (the same bound every robot has)
+    th1 = theta + W * dt
+    dvx = V * np.cos(th1) - v * np.cos(theta)
+    dvy = V * np.sin(th1) - v * np.sin(theta)
+    ok = np.hypot(dvx, dvy) <= a * dt * (1 + 1e-9)
+    if not ok.any():
+        return 0.0, 0.0, False
+    V, W = V[ok], W[ok]
+    n = len(V)
+    taus = np.arange(1, int(round(cfg.horizon / cfg.step)) + 1) * cfg.step  # (T,)
+    # exact unicycle arcs from the current pose; heading after the first step th0 + W dt
+    ang = theta + W[:, None] * taus[None]  # (n, T)
+    small = np.abs(W) < 1e-9
+    Wsafe = np.where(small, 1.0, W)
+    x = np.where(
+        small[:, None],
+        p[0] + V[:, None] * taus * np.cos(theta),
+        p[0] + V[:, None] / Wsafe[:, None] * (np.sin(ang) - np.sin(theta)),
+    )
+    y = np.where(
+        small[:, None],
+        p[1] + V[:, None] * taus * np.sin(theta),
+        p[1] - V[:, None] / Wsafe[:, None] * (np.cos(ang) - np.cos(theta)),
+    )
+    pts = np.stack([x, y], -1)  # (n, T, 2)
+    clr = grid.clearance(pts.reshape(-1, 2)).reshape(n, len(taus))
+    if len(discs):
+        cpred = discs.predict(taus)  # (T, M, 2)
+        dd = np.linalg.norm(pts[:, :, None, :] - cpred[None], axis=-1) - discs.r
+        clr = np.minimum(clr, dd.min(axis=-1))
+    slack = 0.5 * V[:, None] * cfg.step  # 1-Lipschitz between samples
+    mclr = (clr - slack).min(axis=1) - radius  # (n,) margin over the robot radius
+    admissible = (mclr >= 0) & (V <= np.sqrt(2 * a * np.maximum(mclr, 0.0)) + 1e-9)
+    if not admissible.any():  # no safe rollout: the one that keeps the most clearance
+        k = int(np.argmax(mclr))
+        return float(V[k]), float(W[k]), False
+    end = pts[:, -1]
+    to = np.asarray(carrot) - end
+    bearing = np.arctan2(to[:, 1], to[:, 0]) - ang[:, -1]
+    bearing = np.abs((bearing + np.pi) % (2 * np.pi) - np.pi)
+    dist_goal = float(np.linalg.norm(np.asarray(goal) - p))
+    v_goal = np.sqrt(2 * a * 0.7 * dist_goal)  # slow down for the goal
+    score = (
+        cfg.heading * (1 - bearing / np.pi)
+        + cfg.clearance * np.clip(mclr / cfg.clearance_cap, 0, 1)
+        + cfg.velocity * np.minimum(V, v_goal) / vmax
+    )
+    score = np.where(admissible, score, -np.inf)
+    k = int(np.argmax(score))
+    return float(V[k]), float(W[k]), True
