@@ -14,8 +14,11 @@ The workload (``success_rate``; every number is a keyword argument)
   (DWA also ω ≤ 3 rad/s, dω/dt ≤ 10 rad/s²); planners use Δ = 0.25 m
   (R + 5 cm); control step 0.05 s; time limit 30 s; goal tolerance 0.15 m.
 * Query: ``ho.maps.random_queries(grid, 1, clearance=Δ, min_dist=0.5)``
-  (start and goal ≥ 5.7 m apart), kept only if a Δ-safe static path exists
-  (A* — the reference route below, the same for every planner).
+  (start and goal ≥ 5.7 m apart unless the free component is small), kept
+  only if a Δ-safe static path exists (A* — the reference route below, the
+  same for every planner) and that route is at least ``min_route = 0.4`` of
+  the map diagonal long (4.5 m): on a short route every disc would converge
+  on the robot at once.
 * Moving discs: ``n_obstacles = 4`` discs of radius 0.15–0.3 m and speed
   0.3–0.7 m/s (below the robot's 1 m/s, so a dodge is always possible in the
   open), alternating ``"bounce"`` and ``"random_walk"`` (1 rad/√s). Disc k

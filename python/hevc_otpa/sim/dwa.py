@@ -10,8 +10,11 @@ seconds, rollouts whose clearance (static map exact via ``grid.clearance``,
 discs predicted at constant velocity; minus half the sample spacing, since
 D is 1-Lipschitz) falls below the robot radius, or that could not stop
 before it (``v ≤ sqrt(2 a_max · (clearance − R))``), are rejected, and the
-rest are scored by heading to the carrot point on the global path,
-clearance and speed.
+rest are scored by progress to the carrot point on the global path (how
+much closer the rollout's end is than the robot now, over the distance a
+full-speed rollout could cover — ROS's "goal distance" term, which unlike the
+heading term of the original paper rewards getting there fast), the
+rollout's final heading to the carrot, clearance and speed.
 """
 
 from __future__ import annotations
@@ -31,8 +34,8 @@ class DWAConfig:
         Rollout duration and sample spacing, seconds.
     n_v, n_w : int
         Samples of the window in speed and turn rate.
-    heading, clearance, velocity : float
-        Score weights (Fox et al.'s α, β, γ).
+    progress, heading, clearance, velocity : float
+        Score weights (progress to the carrot; Fox et al.'s α, β, γ).
     clearance_cap : float
         Clearance above ``R + clearance_cap`` (metres) scores 1.
     lookahead : float
@@ -43,9 +46,10 @@ class DWAConfig:
     step: float = 0.1
     n_v: int = 6
     n_w: int = 11
-    heading: float = 1.0
-    clearance: float = 0.4
-    velocity: float = 0.4
+    progress: float = 1.0
+    heading: float = 0.3
+    clearance: float = 0.2
+    velocity: float = 0.3
     clearance_cap: float = 0.6
     lookahead: float = 1.0
 
@@ -106,8 +110,11 @@ def dwa_command(
     bearing = np.abs((bearing + np.pi) % (2 * np.pi) - np.pi)
     dist_goal = float(np.linalg.norm(np.asarray(goal) - p))
     v_goal = np.sqrt(2 * a * 0.7 * dist_goal)  # slow down for the goal
+    d_now = float(np.linalg.norm(np.asarray(carrot) - p))
+    gain = (d_now - np.linalg.norm(to, axis=1)) / (vmax * cfg.horizon)
     score = (
-        cfg.heading * (1 - bearing / np.pi)
+        cfg.progress * np.clip(gain, -1, 1)
+        + cfg.heading * (1 - bearing / np.pi)
         + cfg.clearance * np.clip(mclr / cfg.clearance_cap, 0, 1)
         + cfg.velocity * np.minimum(V, v_goal) / vmax
     )

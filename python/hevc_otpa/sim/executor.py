@@ -45,6 +45,12 @@ The executor (the same for every planner)
   followed by :func:`~hevc_otpa.sim.dwa.dwa_command` every step; the global
   path is replanned from the current pose when the robot makes less than
   ``stuck_progress`` metres of progress in ``stuck_time`` seconds.
+* Refresh (all executors alike): every ``refresh_interval`` seconds the
+  planner is asked for a path from the current position to the goal on the
+  currently painted map; it replaces the current path when it is shorter
+  than ``refresh_gain`` × the remaining length and its reference is not
+  threatened — so a detour taken around a disc that has since moved away
+  is abandoned instead of driven to the end.
 * Emergency (all executors alike): if the command's predicted motion over
   the stopping time + 0.5 s comes within ``brake_margin`` of a disc
   (constant-velocity prediction) — or, while braking after a failed replan,
@@ -126,10 +132,12 @@ class ExecutorConfig:
     replan_interval: float = 0.3
     rejoin_margin: float = 1.0
     max_push: float = 0.6
-    plan_timeout: float = 0.1
+    plan_timeout: float = 0.05
     brake_margin: float = 0.03
     stuck_time: float = 2.0
     stuck_progress: float = 0.2
+    refresh_interval: float = 1.0
+    refresh_gain: float = 0.9
     dwa: DWAConfig = field(default_factory=DWAConfig)
 
 
@@ -356,6 +364,7 @@ class _Run:
         self.planning_times: list[float] = []
         self.n_calls = 0
         self.progress_mark = (0.0, 0.0)  # (time, arc progress) for stuck detection
+        self.next_refresh = cfg.refresh_interval
 
     # ------------------------------------------------------------- planning
     def _plan(self, grid, start, goal):
@@ -496,6 +505,39 @@ class _Run:
         self._fail(now, "goal", dt, msg)
         self.ref = None
         return False
+
+    def refresh(self, now: float) -> bool:
+        """Opportunistic replan to the goal (module docstring); True if adopted."""
+        if self.path is None or self.ref is None:
+            return False
+        self.next_refresh = now + self.cfg.refresh_interval
+        old = self.path
+        old_s = _arc(old)
+        remaining = old_s[-1] - _nearest_arc(old, old_s, self.p)
+        if remaining < 2 * self.cfg.rejoin_margin:
+            return False
+        painted = _paint(self.grid, self.discs, self.paint_h)
+        if painted.clearance(self.p[None])[0] < self.delta:
+            return False
+        if painted.clearance(self.goal[None])[0] < self.delta:
+            return False
+        path, dt, msg = self._plan(painted, self.p, self.goal)
+        if path is None:
+            self._fail(now, "refresh", dt, msg)
+            return False
+        if _arc(path)[-1] >= self.cfg.refresh_gain * remaining:
+            return False
+        cand = retime(
+            path,
+            self.limits.v_max,
+            self.a_ref,
+            self.cfg.corner_tolerance,
+            _proj_speed(self.v, path),
+        )
+        if self._threat(cand, 0.0)[0]:
+            return False
+        self._adopt(path, now, "refresh", dt)
+        return True
 
     def _arc_of(self, ref: TimedPath) -> float:
         """Arc length of the point of ``ref`` nearest to the robot."""
@@ -721,6 +763,8 @@ def run_episode(
                 off = np.linalg.norm(pos_now - run.p) > cfg.track_error
                 if (bad or off) and now >= run.next_try:
                     run.replan(now, s_bad)
+                elif not (bad or off) and now >= run.next_refresh:
+                    run.refresh(now)
             if run.ref is not None:
                 a, ref_pt = run.track_accel(now)
                 mode = "track"
@@ -809,6 +853,8 @@ def _dwa_step(run: _Run, now: float, goal):
         if now >= run.next_try:
             run.replan(now, None)
             run.progress_mark = (now, _progress(run))
+    elif now >= run.next_refresh and run.refresh(now):
+        run.progress_mark = (now, _progress(run))
     elif now - run.progress_mark[0] >= cfg.stuck_time:
         if _progress(run) - run.progress_mark[1] < cfg.stuck_progress and now >= run.next_try:
             old_path, old_ref = run.path, run.ref

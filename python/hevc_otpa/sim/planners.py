@@ -19,7 +19,7 @@ import inspect
 import numpy as np
 
 from .. import planning
-from ..errors import InvalidInputError, PlanningError
+from ..errors import InvalidInputError, NoPathError, PlanningError
 from ..grid import OccupancyGrid
 
 __all__ = [
@@ -122,6 +122,7 @@ def _kwargs(method, start, goal, clearance, seed, options) -> dict:
     if method == "hybrid-astar":
         heading = float(np.arctan2(goal[1] - start[1], goal[0] - start[0]))
         kw.setdefault("start_heading", heading)
+        kw.setdefault("reverse", True)  # the robot may back out of a dead end
     return kw
 
 
@@ -142,7 +143,30 @@ def call_planner(
     goal = np.asarray(goal, dtype=np.float64)
     kw = _kwargs(method, start, goal, clearance, seed, options or {})
     route = _route(method)
-    if route == "plan":
+    if route == "plan" and method == "hybrid-astar":
+        # the unicycle can turn on the spot: when no car path leaves the
+        # current heading, plan from the other headings (DWA turns the robot)
+        h0 = kw.pop("start_heading")
+        err: Exception | None = None
+        for dh in (0.0, 0.5 * np.pi, -0.5 * np.pi, np.pi):
+            try:
+                res = planning.plan(
+                    grid,
+                    start,
+                    goal,
+                    method=method,
+                    clearance=clearance,
+                    timeout=timeout,
+                    start_heading=h0 + dh,
+                    **kw,
+                )
+                break
+            except NoPathError as e:
+                err = e
+        else:
+            assert err is not None
+            raise err
+    elif route == "plan":
         res = planning.plan(
             grid, start, goal, method=method, clearance=clearance, timeout=timeout, **kw
         )

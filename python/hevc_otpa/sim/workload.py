@@ -18,6 +18,7 @@ from .obstacles import DiscSet, MovingDisc
 __all__ = ["Scenario", "SuccessRate", "make_scenario", "success_rate"]
 
 _SCENARIO_KEYS = (
+    "min_route",
     "resolution",
     "robot_radius",
     "clearance",
@@ -74,6 +75,7 @@ def make_scenario(
     disc_speed=(0.3, 0.7),
     disc_radius=(0.15, 0.3),
     v_nominal: float = 0.6,
+    min_route: float = 0.4,
 ) -> Scenario:
     """Build the seeded scenario ``seed`` (an int or a sequence of ints)."""
     if density not in maps.FILL:
@@ -92,10 +94,13 @@ def make_scenario(
         except (PlanningError, InvalidInputError):
             continue
         start, goal = st[0], go[0]
-        if grid.clearance(start[None])[0] < delta or np.linalg.norm(goal - start) < 1.0:
+        if grid.clearance(start[None])[0] < delta:
             continue
         seg = np.linalg.norm(np.diff(route, axis=0), axis=1)
-        if seg.sum() <= 0:
+        # a long enough route spreads the discs' crossings out in time (on a
+        # short one every disc converges on the robot at once: an ambush)
+        lo, hi = grid.bounds
+        if seg.sum() < min_route * float(np.linalg.norm(hi - lo)):
             continue
         discs = []
         for k in range(int(n_obstacles)):
