@@ -328,7 +328,7 @@ def test_hybrid_astar_plugs_in_by_name(monkeypatch):
     seen = {}
 
     def fake_hybrid_astar(grid, start, goal, clearance, *, start_heading, **kw):
-        seen["start_heading"] = start_heading
+        seen.setdefault("start_heading", start_heading)  # the initial plan
         res = ho.plan(grid, start, goal, method="theta*", clearance=clearance)
         d = np.diff(res.path, axis=0)
         heading = np.r_[start_heading, np.arctan2(d[:, 1], d[:, 0])]
