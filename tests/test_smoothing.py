@@ -138,7 +138,7 @@ def test_fallback_returns_the_input_polyline(setup, monkeypatch):
         path, info = ho.smooth(robot, jp, grid, DELTA)
     assert info.status == "polyline"
     assert any("unsmoothed certified path" in str(x.message) for x in w)
-    assert isinstance(path, smoothing.PolylinePath)
+    assert isinstance(path, smoothing.RestToRestPath)
     # it passes through every waypoint, at rest
     for sw, q in zip(path.ss_waypoints, path.q, strict=True):
         np.testing.assert_allclose(path(sw), q, atol=1e-12)

@@ -50,7 +50,7 @@ from toppra.interpolator import AbstractGeometricPath
 
 from .errors import InvalidInputError, SmoothingError
 
-__all__ = ["BSplinePath", "PolylinePath", "SmoothingInfo", "smooth", "certify_path"]
+__all__ = ["BSplinePath", "RestToRestPath", "SmoothingInfo", "smooth", "certify_path"]
 
 
 def _basis(u: np.ndarray, order: int) -> np.ndarray:
@@ -131,7 +131,7 @@ class BSplinePath(AbstractGeometricPath):
         return float(per_span.sum() / self.h**3)
 
 
-class PolylinePath(AbstractGeometricPath):
+class RestToRestPath(AbstractGeometricPath):
     """A certified joint polyline as a C1 rest-to-rest path: on each segment
     θ = q_k + (q_{k+1} − q_k)(3σ² − 2σ³) with σ the local parameter, so the
     robot stops at every waypoint. The smoothing fallback; s ∈ [0, S] with
@@ -460,7 +460,7 @@ def smooth(
         Chord-cover deviation bound per chord (m), see :func:`certify_path`.
     fallback : bool
         When nothing smooth certifies, return the certified input polyline
-        as a rest-to-rest :class:`PolylinePath` with a warning (else raise).
+        as a rest-to-rest :class:`RestToRestPath` with a warning (else raise).
     certified_input : bool, optional
         Whether the input segments are already certified (default: a
         ``JointPath``'s ``diagnostics["certified"]``, else True). If not, the
@@ -469,7 +469,7 @@ def smooth(
 
     Returns
     -------
-    path : BSplinePath (or PolylinePath on fallback)
+    path : BSplinePath (or RestToRestPath on fallback)
         Usable directly by :func:`hevc_otpa.retime` (a toppra geometric path).
     info : SmoothingInfo
 
@@ -723,6 +723,6 @@ def smooth(
                 )
     warnings.warn(f"smoothing: {msg}; returning the unsmoothed certified path", stacklevel=2)
     info.status = "polyline"
-    poly = PolylinePath(Q)
+    poly = RestToRestPath(Q)
     info.energy = math.nan
     return poly, info
