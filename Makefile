@@ -29,9 +29,17 @@ test: build
 
 # Benchmarks: criterion (Rust) and the package's own comparison suites.
 bench: build
-	cargo bench --bench edt --bench clearance --bench search --bench hevc -- --quick
+	cargo bench --bench edt --bench clearance --bench search --bench hevc --bench hybrid_astar -- --quick
 	$(VPY) -m pytest benches -q --benchmark-enable --benchmark-only
 	$(VENV)/bin/hevc-otpa bench all
+	$(VPY) benches/bench_retime.py
+	$(VPY) benches/bench_pipeline.py --variants 20 --out bench_out
+	$(VPY) benches/bench_baselines.py --queries 20 --out bench_out
+	$(VPY) benches/success_rate.py --quick --out bench_out/success_rate
+
+# The full success-rate table of BENCHMARKS.md (200 episodes per cell, ~12 min on 2 cores).
+bench-full: build
+	$(VPY) benches/success_rate.py --trials 200 --jobs 2 --out bench_out/success_rate
 
 lint:
 	cargo fmt --all -- --check
