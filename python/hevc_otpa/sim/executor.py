@@ -573,21 +573,32 @@ class _Run:
         return float((np.linalg.norm(pos[:, None] - c, axis=-1) - self.discs.r).min() - self.R)
 
     def evade(self) -> tuple[np.ndarray, float]:
-        """Emergency manoeuvre of the holonomic robot: among braking, coasting and
-        full acceleration in 16 directions (held for ``horizon`` seconds, speed
-        clipped at v_max), the one with the largest predicted minimum clearance
-        (static map exact, discs at constant velocity) → (next velocity, margin)."""
+        """Emergency manoeuvre of the holonomic robot: among braking, coasting
+        and side-steps — full acceleration in one of 16 directions for 0.2,
+        0.4, 0.8 or the whole ``horizon`` seconds, then braking (speed
+        clipped at v_max) — the one with the largest predicted minimum
+        clearance over ``horizon`` (static map exact, discs at constant
+        velocity) → (next velocity, margin). Short side-steps matter in
+        pockets, where a full-horizon dash in any direction meets a wall."""
         lim, h = self.limits, self.cfg.horizon_step
         n_t = int(round(self.cfg.horizon / h))
         ang = np.linspace(0, 2 * np.pi, 16, endpoint=False)
-        acc = np.vstack([np.zeros(2), lim.a_max * np.stack([np.cos(ang), np.sin(ang)], 1)])
-        cands = len(acc) + 1
+        dirs = np.stack([np.cos(ang), np.sin(ang)], 1)
+        pushes = [0.2, 0.4, 0.8, self.cfg.horizon]
+        acc = np.vstack([np.zeros(2), *[lim.a_max * dirs for _ in pushes]])
+        push_t = np.r_[np.inf, np.repeat(pushes, len(ang))]  # coast: "push" nothing, forever
+        cands = len(acc) + 1  # + braking
+        push_t = np.r_[push_t, 0.0]
+        acc = np.vstack([acc, np.zeros(2)])
         vel = np.empty((cands, n_t, 2))
         v = np.repeat(self.v[None], cands, 0)
-        sp = float(np.linalg.norm(self.v))
-        brake_dir = -self.v / sp if sp > 0 else np.zeros(2)
         for j in range(n_t):
-            a = np.vstack([acc, brake_dir * min(lim.a_max, float(np.linalg.norm(v[-1])) / h)])
+            tj = j * h
+            sp = np.linalg.norm(v, axis=1, keepdims=True)
+            brake = -v / np.maximum(sp, 1e-300) * np.minimum(lim.a_max, sp / h)
+            pushing = (tj < push_t)[:, None] & np.isfinite(push_t)[:, None]
+            coasting = ~np.isfinite(push_t)[:, None]
+            a = np.where(pushing, acc, np.where(coasting, 0.0, brake))
             v = v + a * h
             n = np.linalg.norm(v, axis=1, keepdims=True)
             v = np.where(n > lim.v_max, v * lim.v_max / np.maximum(n, 1e-300), v)
@@ -603,7 +614,11 @@ class _Run:
         slack = 0.5 * h * np.linalg.norm(vel, axis=-1)
         margin = (clr - slack).min(axis=1) - self.R
         k = int(np.argmax(margin))
-        first = np.vstack([acc, brake_dir * min(lim.a_max, sp / self.dt)])[k]
+        sp = float(np.linalg.norm(self.v))
+        if push_t[k] == 0.0:  # braking
+            first = -self.v / sp * min(lim.a_max, sp / self.dt) if sp > 0 else np.zeros(2)
+        else:
+            first = acc[k]
         return _clip_norm(self.v + first * self.dt, lim.v_max), float(margin[k])
 
 
