@@ -55,8 +55,9 @@ The executor (the same for every planner)
   the stopping time + 0.5 s comes within ``brake_margin`` of a disc
   (constant-velocity prediction) — or, while braking after a failed replan,
   within Δ − R + ``brake_margin`` — the holonomic robot takes the best of
-  braking, coasting and full acceleration in 16 directions
-  (:meth:`_Run.evade`, largest predicted clearance over ``horizon``); the
+  braking, coasting and side-steps (full acceleration in one of 16
+  directions for 0.2–1.5 s, then braking; :meth:`_Run.evade`, largest
+  predicted clearance over ``horizon``); the
   unicycle (DWA) robot brakes if that predicts more clearance (DWA itself
   already scores every rollout against the predicted discs).
 * Planning time is measured (``Episode.planning_times``) but the simulated
