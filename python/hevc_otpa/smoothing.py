@@ -16,9 +16,11 @@ QP (one per SQP iteration, Clarabel, sparse)
     the control points, and, at sample points s_j of every span and every
     robot sphere i near an obstacle, the clearance linearised with the
     configuration-clearance gradient:
-    d_i(θ_k(s_j)) + ∇d_i · (θ(s_j) − θ_k(s_j)) ≥ min(Δ + margin, d_i(θ_k(s_j))).
-    The right-hand side keeps the current iterate feasible, so the objective
-    never increases from one accepted iterate to the next.
+    d_i(θ_k(s_j)) + ∇d_i · (θ(s_j) − θ_k(s_j)) ≥ min(Δ + margin, d_i(θ_k(s_j)))
+    where the iterate is clear (the right-hand side keeps it feasible, so the
+    energy never increases from one accepted iterate to the next), and ≥
+    Δ + margin with an ℓ1-penalised slack where it is not (restoring).
+    A step is accepted when the sampled clearance does not get worse.
 
 Certification (never sampled)
     The curve is covered by chords. On a chord of parameter length h the
@@ -27,12 +29,14 @@ Certification (never sampled)
     sphere moves at most Σ_j ρ_ij δ_j for joint deviations δ (ρ: the
     collision model's lever-arm bounds). Each chord is certified with
     :meth:`Robot.certify_segment` at Δ + that bound (self-collision at
-    twice it), so every point of the curve is Δ-safe.
+    twice it), so every point of the curve is Δ-safe. A failing chord is
+    halved (the allowance shrinks 4×) before the curve is declared unsafe.
 
-A candidate that does not certify shrinks the trust region; when no
-smoothed candidate certifies, the start spline (if it certifies) or the
-unsmoothed, certified polyline as a rest-to-rest path is returned with a
-warning — never an unsafe path.
+A round's result that does not certify adds constraint samples along the
+failing chord and the SQP continues (``max_rounds``); then the earlier
+iterates and the start spline are tried; when nothing smooth certifies, the
+certified input polyline is returned as a rest-to-rest path with a warning —
+never an unsafe path.
 """
 
 from __future__ import annotations
