@@ -1,6 +1,8 @@
 """The dynamic window approach (Fox, Burgard & Thrun 1997) as a local planner.
 
-The robot is driven as a unicycle (speed v ≥ 0 along its heading θ, turn
+The robot is driven as a unicycle (signed speed v ∈ [−reverse_speed,
+v_max] along its heading θ — backing up, as ROS's DWA allows with a
+negative minimum speed, is how a unicycle dodges without turning — turn
 rate ω) inside the same limits as every other executor: ``v ≤ v_max``,
 ``|ω| ≤ omega_max``, ``|dω/dt| ≤ alpha_max`` and — the 2D bound all robots
 share — the change of the velocity *vector* over a step at most
@@ -40,6 +42,8 @@ class DWAConfig:
         Clearance above ``R + clearance_cap`` (metres) scores 1.
     lookahead : float
         Carrot distance along the global path, metres.
+    reverse_speed : float
+        Largest backing-up speed, m/s (0: forward only).
     """
 
     horizon: float = 1.5
@@ -52,6 +56,7 @@ class DWAConfig:
     velocity: float = 0.3
     clearance_cap: float = 0.6
     lookahead: float = 1.0
+    reverse_speed: float = 0.3
 
 
 def dwa_command(
@@ -61,7 +66,7 @@ def dwa_command(
     (v', ω') is then the rollout with the largest clearance (the caller
     compares it with braking)."""
     a, vmax = limits.a_max, limits.v_max
-    vs = np.linspace(max(0.0, v - a * dt), min(vmax, v + a * dt), cfg.n_v)
+    vs = np.linspace(max(-cfg.reverse_speed, v - a * dt), min(vmax, v + a * dt), cfg.n_v)
     ws = np.linspace(
         max(-limits.omega_max, w - limits.alpha_max * dt),
         min(limits.omega_max, w + limits.alpha_max * dt),
@@ -98,9 +103,9 @@ def dwa_command(
         cpred = discs.predict(taus)  # (T, M, 2)
         dd = np.linalg.norm(pts[:, :, None, :] - cpred[None], axis=-1) - discs.r
         clr = np.minimum(clr, dd.min(axis=-1))
-    slack = 0.5 * V[:, None] * cfg.step  # 1-Lipschitz between samples
+    slack = 0.5 * np.abs(V)[:, None] * cfg.step  # 1-Lipschitz between samples
     mclr = (clr - slack).min(axis=1) - radius  # (n,) margin over the robot radius
-    admissible = (mclr >= 0) & (V <= np.sqrt(2 * a * np.maximum(mclr, 0.0)) + 1e-9)
+    admissible = (mclr >= 0) & (np.abs(V) <= np.sqrt(2 * a * np.maximum(mclr, 0.0)) + 1e-9)
     if not admissible.any():  # no safe rollout: the one that keeps the most clearance
         k = int(np.argmax(mclr))
         return float(V[k]), float(W[k]), False

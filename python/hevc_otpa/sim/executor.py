@@ -878,16 +878,11 @@ def _dwa_step(run: _Run, now: float, goal):
             if not run.replan(now, None):
                 run.path, run.ref = old_path, old_ref
         run.progress_mark = (now, _progress(run))
-    if run.path is None:
-        sp = max(0.0, float(np.linalg.norm(run.v)) - lim.a_max * dt)
-        return (
-            run.v / max(np.linalg.norm(run.v), 1e-12) * sp,
-            run.theta,
-            "brake",
-            np.full(2, np.nan),
-        )
-    carrot = _carrot(run, cfg.dwa.lookahead)
-    sp = float(np.linalg.norm(run.v))
+    # without a global path DWA still runs, aimed at the goal: standing
+    # still is no defence against a moving disc
+    carrot = goal if run.path is None else _carrot(run, cfg.dwa.lookahead)
+    heading = np.array([np.cos(run.theta), np.sin(run.theta)])
+    sp = float(run.v @ heading)  # signed: DWA may back up
     vc, wc, ok = dwa_command(
         run.p, run.theta, sp, run.w, carrot, goal, run.grid, run.discs, run.R, lim, dt, cfg.dwa
     )
@@ -896,7 +891,7 @@ def _dwa_step(run: _Run, now: float, goal):
     th = run.theta + wc * dt
     v_new = vc * np.array([np.cos(th), np.sin(th)])
     if not ok or run.predicted_margin(v_new, False) < cfg.brake_margin:
-        vb = max(0.0, sp - lim.a_max * dt) * np.array([np.cos(run.theta), np.sin(run.theta)])
+        vb = np.sign(sp) * max(0.0, abs(sp) - lim.a_max * dt) * heading
         if run.predicted_margin(vb, True) > run.predicted_margin(v_new, False):
             v_new, th, mode, run.w = vb, run.theta, "emergency", 0.0
     return v_new, th, mode, carrot
