@@ -182,26 +182,25 @@ def summarize(res: dict) -> dict:
     }
     out["min_clearance_min"] = float(min(r["min_clearance"] for r in ok))
     out["peaks_max"] = {k: float(max(r["peaks"][k] for r in ok)) for k in ok[0]["peaks"]}
-    out["smoothing_status"] = {
-        s: sum(r["smoothing"]["status"] == s for r in ok) for s in ("smoothed", "start-spline", "polyline")
-    }
+    statuses = ("smoothed", "start-spline", "polyline")
+    out["smoothing_status"] = {s: sum(r["smoothing"]["status"] == s for r in ok) for s in statuses}
     out["routes"] = {s: sum(r["route"] == s for r in ok) for s in ("workspace", "joint-space")}
     for key in ("astar", "hevc", "unsmoothed_fk", "smoothed"):
-        out[f"curvature_var_median_{key}"] = float(
-            np.median([r["curvature_var"][key] for r in ok])
-        )
+        out[f"curvature_var_median_{key}"] = float(np.median([r["curvature_var"][key] for r in ok]))
     if "tracking" in ok[0]:
         rms = np.array([r["tracking"]["ee_rms"] for r in ok])
         out["tracking_rms_mm_median"] = 1e3 * float(np.median(rms))
         out["tracking_rms_mm_max"] = 1e3 * float(rms.max())
-        out["tracking_rms_mm_demo"] = 1e3 * float(ok[0]["tracking"]["ee_rms"]) if rows[0]["success"] else None
-    om = [r["ompl"] for r in ok if r.get("ompl") and "time" in r["ompl"]]
+        demo = ok[0]["tracking"]["ee_rms"] if rows[0]["success"] else None
+        out["tracking_rms_mm_demo"] = None if demo is None else 1e3 * float(demo)
+    both = [r for r in ok if r.get("ompl") and "time" in r["ompl"]]
+    om = [r["ompl"] for r in both]
     if om:
         out["ompl_ms_median"] = 1e3 * float(np.median([o["time"] for o in om]))
         out["ompl_plan_ms_median"] = 1e3 * float(np.median([o["plan"] for o in om]))
-        pairs = [(r["plan_s"], r["ompl"]["time"]) for r in ok if r.get("ompl") and "time" in r["ompl"]]
+        pairs = [(r["plan_s"], r["ompl"]["time"]) for r in both]
         out["ompl_over_ours_median_ratio"] = float(np.median([b / a for a, b in pairs]))
-        dur = [(r["duration"], r["ompl"]["duration"]) for r in ok if r.get("ompl") and "time" in r["ompl"]]
+        dur = [(r["duration"], r["ompl"]["duration"]) for r in both]
         out["duration_ours_over_ompl_median"] = float(np.median([a / b for a, b in dur]))
     return out
 
@@ -248,7 +247,8 @@ def main() -> None:
     summary = summarize(res)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "pipeline.json").write_text(json.dumps({"summary": summary, **res}, indent=1, default=float))
+    text = json.dumps({"summary": summary, **res}, indent=1, default=float)
+    (out / "pipeline.json").write_text(text)
     plot(res, out / "pipeline.png")
     print(json.dumps(summary, indent=1))
     for r in res["rows"]:

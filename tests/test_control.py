@@ -23,6 +23,7 @@ from hevc_otpa.control import ComputedTorque, perturbed_model, track
 from hevc_otpa.errors import InvalidInputError
 from hevc_otpa.retiming import retime
 from hevc_otpa.trajectory import Trajectory
+from robots import joint_walk
 
 
 @pytest.fixture(scope="module")
@@ -31,15 +32,7 @@ def panda():
 
 
 def waypoints(robot, seed=1, n=4, step=0.6):
-    rng = np.random.default_rng(seed)
-    w = [robot.ready.copy()]
-    for _ in range(n - 1):
-        w.append(
-            np.clip(
-                w[-1] + rng.uniform(-step, step, robot.nq), robot.lower + 0.2, robot.upper - 0.2
-            )
-        )
-    return np.array(w)
+    return joint_walk(robot, seed, n, step)
 
 
 @pytest.fixture(scope="module")

@@ -42,7 +42,10 @@ def _check_trajectory(robot, grid, traj, delta):
     assert np.allclose(lim["velocity"], robot.velocity_limit)
     data = robot.model.createData()
     tau = np.array(
-        [pin.rnea(robot.model, data, q, v, a) for q, v, a in zip(traj.q, traj.qd, traj.qdd)]
+        [
+            pin.rnea(robot.model, data, q, v, a)
+            for q, v, a in zip(traj.q, traj.qd, traj.qdd, strict=True)
+        ]
     )
     assert np.all(np.abs(tau) <= robot.effort_limit * 1.01)
     # velocities are the time derivative of the positions (central differences)

@@ -25,6 +25,7 @@ from hevc_otpa.retiming import (
     trapezoidal_timing,
 )
 from hevc_otpa.trajectory import TimeScaling, Trajectory
+from robots import joint_walk
 
 PANDA_ACC = np.array([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0])
 
@@ -34,17 +35,7 @@ def panda():
     return ho.Robot.panda(load_geometry=False)
 
 
-def panda_waypoints(robot, seed, n=5, step=0.6):
-    """A seeded random walk from the ready pose, kept 0.2 rad inside the limits."""
-    rng = np.random.default_rng(seed)
-    w = [robot.ready.copy()]
-    for _ in range(n - 1):
-        w.append(
-            np.clip(
-                w[-1] + rng.uniform(-step, step, robot.nq), robot.lower + 0.2, robot.upper - 0.2
-            )
-        )
-    return np.array(w)
+panda_waypoints = joint_walk
 
 
 def gravity_planar(effort):
