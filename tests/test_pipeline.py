@@ -139,3 +139,9 @@ def test_bad_input(setup):
         ho.plan_trajectory(robot, None, robot.ready, target, 0.2, grid=grid)
     with pytest.raises(ValueError, match="rigid"):
         ho.plan_trajectory(robot, None, robot.ready, np.eye(4) * 2, DELTA, grid=grid)
+    outside = np.array(robot.ready)
+    outside[3] = 0.0  # panda_joint4 must stay below -0.0698
+    with pytest.raises(ValueError, match="outside the joint limits.*panda_joint4"):
+        ho.plan_trajectory(robot, None, robot.ready, outside, DELTA, grid=grid)
+    with pytest.raises(ValueError, match="equals q_start"):
+        ho.plan_trajectory(robot, None, robot.ready, np.array(robot.ready), DELTA, grid=grid)

@@ -426,3 +426,18 @@ def test_solver_failure_is_attributed(monkeypatch):
     assert exc.value.constraint == "torque"
     assert exc.value.index is not None and 0 < exc.value.index < 100
     assert "TOPP-RA found no feasible" in str(exc.value)
+
+
+def test_non_finite_path_is_refused(panda):
+    """A path object that yields NaN positions must not come back as a trajectory."""
+
+    class Bad(PolylinePath):
+        def __call__(self, s, order=0):
+            out = np.array(super().__call__(s, order), dtype=float)
+            if order == 0:
+                out[..., 2] = np.nan
+            return out
+
+    q0 = np.array(panda.ready)
+    with pytest.raises(RetimingError, match="non-finite"):
+        retime(panda, Bad(np.array([q0, q0 + 0.3])), torque=False)

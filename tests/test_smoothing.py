@@ -162,3 +162,47 @@ def test_bad_input(setup):
         ho.smooth(robot, Q, ho.OccupancyGrid(np.zeros((4, 4), bool)), DELTA)
     with pytest.raises(ValueError, match="no motion"):
         ho.smooth(robot, np.array([Q[0], Q[0]]), grid, DELTA)
+
+
+def test_fallback_never_trusts_an_unverified_polyline(setup):
+    """Two Δ-safe configurations whose straight segment is not Δ-safe: with no
+    QP allowed the fallback is the polyline, which must be certified first —
+    an array, a JointPath without provenance, or one certified at a smaller Δ
+    all end in SmoothingError, never in a returned unsafe path."""
+    robot, grid, _ = setup
+    qa = np.array(
+        [1.05924655, 1.12845906, -0.41389145, -0.79416621, 2.19314128, 0.36824611, 2.02676761]
+    )
+    qb = np.array(
+        [-0.61464868, -0.07162636, -2.0493497, -0.97512411, -1.20540071, 3.26669459, -1.30161564]
+    )
+    assert robot.is_safe(qa, grid, DELTA) and robot.is_safe(qb, grid, DELTA)
+    assert not robot.segment_is_safe(qa, qb, grid, DELTA)
+    from hevc_otpa.jointpath import JointPath
+
+    Q = np.array([qa, qb])
+    for arg in (
+        Q,
+        JointPath(Q, "workspace", None, {}),
+        JointPath(Q, "workspace", None, {"certified": True, "clearance": 0.0}),
+    ):
+        with pytest.raises(ho.SmoothingError, match="does not certify"):
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                ho.smooth(robot, arg, grid, DELTA, max_iterations=0)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"max_deviation": 0.0}, "max_deviation must be finite and > 0"),
+        ({"max_deviation": -1.0}, "max_deviation must be finite and > 0"),
+        ({"samples_per_span": 0}, "samples_per_span must be an integer >= 1"),
+        ({"self_margin": -0.5}, "self_margin must be finite and >= 0"),
+        ({"max_iterations": -1}, "max_iterations must be an integer >= 0"),
+    ],
+)
+def test_bad_options(setup, kwargs, match):
+    robot, grid, paths = setup
+    with pytest.raises(ValueError, match=match):
+        ho.smooth(robot, paths[0], grid, DELTA, **kwargs)

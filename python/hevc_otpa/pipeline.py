@@ -158,7 +158,7 @@ def _hand_radius(robot: Any) -> float:
 
 def _join(robot, grid, qa, qb, delta, seed, time_limit) -> np.ndarray:
     """Certified joint path qa → qb: the straight segment or an RRT-Connect plan."""
-    if np.allclose(qa, qb, atol=1e-12):
+    if np.array_equal(qa, qb):
         return np.array([qa])
     if robot.segment_is_safe(qa, qb, grid, delta):
         return np.array([qa, qb])
@@ -314,6 +314,17 @@ def plan_trajectory(
     R_goal: np.ndarray | None = None
     if kind == "joints":
         q_goal = robot.check_q(g, "goal").copy()
+        if not robot.within_limits(q_goal):
+            bad = [
+                f"{n} = {v:.4f} not in [{lo:.4f}, {hi:.4f}]"
+                for n, v, lo, hi in zip(
+                    robot.joint_names, q_goal, robot.lower, robot.upper, strict=True
+                )
+                if not lo <= v <= hi
+            ]
+            raise InvalidInputError(f"the goal configuration is outside the joint limits: {bad}")
+        if np.array_equal(q_goal, q0):
+            raise InvalidInputError("the goal configuration equals q_start: nothing to plan")
         if not robot.is_safe(q_goal, grid, delta):
             raise IKError(
                 "the goal configuration is not Δ-safe (clearance "
@@ -354,7 +365,7 @@ def plan_trajectory(
             partial=partial,
         ) from e
     except NoPathError as e:
-        raise NoPathError(f"search: {e}", partial=partial) from e
+        raise type(e)(f"search: {e}", partial=partial) from e
     partial["ee_path"] = res.path
     stages["search"] = time.perf_counter() - t0
 
@@ -406,7 +417,15 @@ def plan_trajectory(
     # -------------------------------------------------------------- smoothing
     t0 = time.perf_counter()
     opts = {"certified_input": bool(jp.diagnostics.get("certified", False)), **(smoothing or {})}
-    path, sinfo = smooth(robot, Q, grid, delta, **opts)
+    if len(Q) < 2 or not np.any(Q != Q[0]):
+        raise InvalidInputError(
+            "the goal is already reached at q_start (the joint path has no motion)"
+        )
+    try:
+        path, sinfo = smooth(robot, Q, grid, delta, **opts)
+    except PlanningError as e:
+        e.partial = partial
+        raise
     partial["smooth_path"] = path
     stages["smoothing"] = time.perf_counter() - t0
 
@@ -446,10 +465,11 @@ def plan_trajectory(
     stages["total"] = sum(v for k, v in stages.items() if k != "grid")
 
     final = robot.fk(traj.q[-1])
-    if kind == "joints":
-        goal_error = float(np.linalg.norm(final[:3, 3] - p_goal))
-    else:
-        goal_error = float(np.linalg.norm(final[:3, 3] - p_goal))
+    goal_error = float(np.linalg.norm(final[:3, 3] - p_goal))
+    goal_rot_error = None
+    if R_goal is not None:
+        cos = (np.trace(final[:3, :3].T @ R_goal) - 1.0) / 2.0
+        goal_rot_error = math.acos(min(1.0, max(-1.0, cos)))
     traj.stages = stages
     traj.metrics.update(
         {
@@ -461,6 +481,7 @@ def plan_trajectory(
             "curvature_var": ee["curvature_var"],
             "max_ee_acceleration": ee["max_ee_acceleration"],
             "final_ee_error": goal_error,
+            "final_ee_rotation_error": goal_rot_error,
             "ee_clearance": float(ee_clearance),
             "search_method": method,
             "search_length": res.length,

@@ -668,7 +668,14 @@ def retime(
         qdd = ddp * (sdot * sdot)[:, None] + dp * sddot[:, None]
         tau = _rnea_series(model, q, qd, qdd)
 
-        out = (q < lower - _POSITION_SLACK) | (q > upper + _POSITION_SLACK)
+        finite = np.isfinite(q).all() and np.isfinite(qd).all() and np.isfinite(qdd).all()
+        if not (finite and np.isfinite(tau).all()):
+            raise RetimingError(
+                "the path or its timing produced non-finite samples (NaN/inf in q, qd, qdd "
+                "or tau): the geometric path must be finite and twice differentiable",
+                constraint="path",
+            )
+        out = ~((q >= lower - _POSITION_SLACK) & (q <= upper + _POSITION_SLACK))
         if out.any():
             k, j = (int(x) for x in np.argwhere(out)[0])
             raise RetimingError(

@@ -466,10 +466,10 @@ def smooth(
         When nothing smooth certifies, return the certified input polyline
         as a rest-to-rest :class:`RestToRestPath` with a warning (else raise).
     certified_input : bool, optional
-        Whether the input segments are already certified (default: a
-        ``JointPath``'s ``diagnostics["certified"]``, else True). If not, the
-        polyline is certified segment by segment before it is used as the
-        fallback.
+        Whether the input segments are already certified at this Δ. Default:
+        True only for a ``JointPath`` whose diagnostics say it was certified
+        at a clearance ≥ Δ (and ``self_margin`` is 0); otherwise the polyline
+        is certified segment by segment before it is used as the fallback.
 
     Returns
     -------
@@ -498,9 +498,25 @@ def smooth(
         raise InvalidInputError(f"clearance must be finite and >= 0, got {clearance!r}")
     if getattr(grid, "ndim", None) != 3:
         raise InvalidInputError("grid must be a 3D OccupancyGrid")
-    for name, v in (("spacing", spacing), ("trust_region", trust_region)):
-        if not (math.isfinite(v) and v > 0):
-            raise InvalidInputError(f"{name} must be > 0, got {v!r}")
+    for name, v in (
+        ("spacing", spacing),
+        ("trust_region", trust_region),
+        ("max_trust_region", max_trust_region),
+        ("min_trust_region", min_trust_region),
+        ("max_deviation", max_deviation),
+    ):
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise InvalidInputError(f"{name} must be finite and > 0, got {v!r}")
+    for name, v in (("margin", margin), ("activation", activation), ("self_margin", self_margin)):
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+            raise InvalidInputError(f"{name} must be finite and >= 0, got {v!r}")
+    for name, v, least in (
+        ("samples_per_span", samples_per_span, 1),
+        ("max_rounds", max_rounds, 1),
+        ("max_iterations", max_iterations, 0),
+    ):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < least:
+            raise InvalidInputError(f"{name} must be an integer >= {least}, got {v!r}")
     if not (np.all(Q >= robot.lower) and np.all(Q <= robot.upper)):
         raise InvalidInputError("joint_path leaves the joint limits")
 
@@ -716,7 +732,13 @@ def smooth(
     if not fallback:
         raise SmoothingError(msg, partial=Q)
     if certified_input is None:
-        certified_input = bool(getattr(joint_path, "diagnostics", {}).get("certified", True))
+        # trusted only when a JointPath says it was certified for this Δ
+        diag = getattr(joint_path, "diagnostics", None) or {}
+        certified_input = (
+            diag.get("certified") is True
+            and float(diag.get("clearance", -1.0)) >= delta
+            and self_margin <= 0.0
+        )
     if not certified_input:
         for k in range(len(Q) - 1):
             c = robot.certify_segment(Q[k], Q[k + 1], grid, delta, self_margin=self_margin)

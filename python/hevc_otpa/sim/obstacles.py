@@ -4,7 +4,11 @@
 Motion within one control step is the straight segment between the recorded
 positions (positions are updated, then reflected at the walls in ``"bounce"``
 mode), so the recorded series *is* the continuous motion and the simulator's
-collision check over a step is exact.
+collision check over a step is exact. This is the simulator's definition of
+the disc motion: on a step with a reflection the chord from the old to the
+reflected position stays inside the box but does not touch the wall — an
+elastic disc would reach up to |u⊥|·dt/2 further (1.75 cm at 0.7 m/s and
+dt = 0.05 s), so a robot in that sliver next to a wall is not grazed here.
 """
 
 from __future__ import annotations
