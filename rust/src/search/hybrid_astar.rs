@@ -584,7 +584,13 @@ fn walk(
         let sign = dir as f64;
         let mut a = cur;
         for i in 1..=n {
-            let b = advance(&cur, k, sign * len * i as f64 / n as f64);
+            // the last chord ends exactly where the primitive's node is
+            let t = if i == n {
+                len
+            } else {
+                len * i as f64 / n as f64
+            };
+            let b = advance(&cur, k, sign * t);
             if !f(&a, &b, s, dir) {
                 return false;
             }
