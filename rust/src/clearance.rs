@@ -386,12 +386,7 @@ pub fn segment_clearance<const D: usize>(g: &Grid<D>, p: &[f64; D], q: &[f64; D]
 mod tests {
     use super::*;
 
-    fn lcg(state: &mut u64) -> f64 {
-        *state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((*state >> 11) as f64) / ((1u64 << 53) as f64)
-    }
+    use crate::testutil::lcg;
 
     fn brute_point<const D: usize>(g: &Grid<D>, u: &[f64; D]) -> f64 {
         let mut best = outside_distance(g, u).0;

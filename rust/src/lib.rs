@@ -22,6 +22,8 @@ pub mod los;
 pub mod movingai;
 pub mod raster;
 pub mod search;
+#[cfg(test)]
+mod testutil;
 
 #[cfg(feature = "python")]
 mod python;

@@ -239,18 +239,7 @@ pub fn los_zero<const D: usize>(g: &Grid<D>, p: &[f64; D], q: &[f64; D]) -> bool
 mod tests {
     use super::*;
 
-    fn grid(rows: &[&str]) -> Grid<2> {
-        // rows[y] is a string over x; occupied[x, y]
-        let h = rows.len();
-        let w = rows[0].len();
-        let mut occ = vec![false; w * h];
-        for (y, r) in rows.iter().enumerate() {
-            for (x, ch) in r.chars().enumerate() {
-                occ[x * h + y] = ch == '@';
-            }
-        }
-        Grid::new(occ, [w, h], 1.0, [0.0, 0.0]).unwrap()
-    }
+    use crate::testutil::grid_from_rows as grid;
 
     #[test]
     fn pinch_and_touch() {

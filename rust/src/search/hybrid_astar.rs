@@ -64,7 +64,7 @@ use std::f64::consts::{FRAC_1_SQRT_2, PI, TAU};
 use std::hash::{BuildHasherDefault, Hasher};
 
 use super::heap::{key, node_of, OpenList};
-use super::{check_endpoint, Budget, Limits, Stats};
+use super::{check_endpoint, validate as search_validate, Budget, Limits, Query, Stats};
 use crate::clearance::point_clearance;
 use crate::error::{invalid, Error, Result};
 use crate::grid::Grid;
@@ -604,27 +604,16 @@ fn walk(
 /// Validates a query and its options (messages in world units).
 fn validate(g: &Grid<2>, q: &HybridQuery, cfg: &HybridConfig) -> Result<()> {
     let res = g.resolution();
-    if !(q.delta.is_finite() && q.delta >= 0.0) {
-        return Err(invalid(format!(
-            "clearance must be finite and >= 0, got {}",
-            q.delta * res
-        )));
-    }
-    let start_xy = [q.start[0], q.start[1]];
-    for (name, p) in [("start", &start_xy), ("goal", &q.goal)] {
-        if p.iter().any(|x| !x.is_finite()) {
-            return Err(invalid(format!(
-                "{name} must be finite, got {:?}",
-                g.to_world(p)
-            )));
-        }
-        if !g.contains(p) {
-            return Err(invalid(format!(
-                "{name} {:?} is outside the grid bounds",
-                g.to_world(p)
-            )));
-        }
-    }
+    // Δ, the start/goal positions and the timeout: the checks every planner shares
+    search_validate(
+        g,
+        &Query {
+            start: [q.start[0], q.start[1]],
+            goal: q.goal,
+            delta: q.delta,
+            limits: q.limits,
+        },
+    )?;
     if !q.start[2].is_finite() {
         return Err(invalid(format!(
             "start_heading must be finite, got {}",
@@ -673,13 +662,6 @@ fn validate(g: &Grid<2>, q: &HybridQuery, cfg: &HybridConfig) -> Result<()> {
             "max_sagitta must be finite and > 0, got {}",
             cfg.max_sagitta
         )));
-    }
-    if let Some(t) = q.limits.timeout {
-        if !(t.is_finite() && t > 0.0) {
-            return Err(invalid(format!(
-                "timeout must be finite and > 0 seconds, got {t}"
-            )));
-        }
     }
     Ok(())
 }
@@ -985,12 +967,7 @@ mod tests {
     use super::dubins::{all, mod2pi, shortest_length, Seg};
     use super::*;
 
-    fn lcg(state: &mut u64) -> f64 {
-        *state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((*state >> 11) as f64) / ((1u64 << 53) as f64)
-    }
+    use crate::testutil::{grid_from_rows as grid, lcg};
 
     /// Independent reference: shortest CSC / CCC length found by scanning the
     /// first arc's angle and solving the tangency condition by bisection
@@ -1160,18 +1137,6 @@ mod tests {
                 assert!(worst >= s * 0.99, "sagitta {s} not tight ({worst})");
             }
         }
-    }
-
-    fn grid(rows: &[&str]) -> Grid<2> {
-        let h = rows.len();
-        let w = rows[0].len();
-        let mut occ = vec![false; w * h];
-        for (y, r) in rows.iter().enumerate() {
-            for (x, ch) in r.chars().enumerate() {
-                occ[x * h + y] = ch == '@';
-            }
-        }
-        Grid::new(occ, [w, h], 1.0, [0.0, 0.0]).unwrap()
     }
 
     #[test]

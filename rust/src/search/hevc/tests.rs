@@ -13,31 +13,13 @@ use crate::search::visgraph::{visgraph, VisGraph};
 use crate::search::{Limits, Query, Workspace};
 use std::collections::BinaryHeap;
 
-fn lcg(s: &mut u64) -> f64 {
-    *s = s
-        .wrapping_mul(6364136223846793005)
-        .wrapping_add(1442695040888963407);
-    ((*s >> 11) as f64) / ((1u64 << 53) as f64)
-}
+use crate::testutil::{grid_from_rows as grid2, lcg};
 
 fn random_grid<const D: usize>(shape: [usize; D], density: f64, seed: u64) -> Grid<D> {
     let mut s = seed;
     let n: usize = shape.iter().product();
     let occ = (0..n).map(|_| lcg(&mut s) < density).collect();
     Grid::new(occ, shape, 1.0, [0.0; D]).unwrap()
-}
-
-/// Grid from rows (`@` blocked), `rows[y]` over x.
-fn grid2(rows: &[&str]) -> Grid<2> {
-    let h = rows.len();
-    let w = rows[0].len();
-    let mut occ = vec![false; w * h];
-    for (y, r) in rows.iter().enumerate() {
-        for (x, ch) in r.chars().enumerate() {
-            occ[x * h + y] = ch == '@';
-        }
-    }
-    Grid::new(occ, [w, h], 1.0, [0.0, 0.0]).unwrap()
 }
 
 fn q<const D: usize>(start: [f64; D], goal: [f64; D], delta: f64) -> Query<D> {
