@@ -17,8 +17,8 @@ import hevc_otpa as ho
 import hevc_otpa.sim as sim
 from hevc_otpa.sim import Limits, MovingDisc
 
-GRID_PLANNERS = [m for m in ("hevc", "astar", "theta*") if sim.planner_available(m)]
-ALL_PLANNERS = [m for m in ("hevc", "astar", "theta*", "rrt*", "hybrid-astar")]
+GRID_PLANNERS = ["hevc", "astar", "theta*"]
+ALL_PLANNERS = ["hevc", "astar", "theta*", "rrt*", "hybrid-astar"]
 
 
 def open_grid(n=48, s=0.125):
@@ -93,8 +93,6 @@ def test_random_walk_depends_on_seed(moderate_scenario):
 
 @pytest.mark.parametrize("planner", ALL_PLANNERS)
 def test_success_open_map(planner):
-    if not sim.planner_available(planner):
-        pytest.skip(f"{planner} not available in this build")
     g = open_grid()
     far = MovingDisc((5.5, 0.6), 0.2, (0.0, 0.3), mode="bounce")
     ep = sim.run_episode(g, (0.6, 0.6), (5.2, 5.0), planner, [far], seed=0)
@@ -309,41 +307,21 @@ def test_bad_inputs():
         sim.DiscSet([MovingDisc((0.1, 1.0), 0.3, (0, 0), mode="bounce")], ((0, 0), (5, 5)))
 
 
-def test_unavailable_planner_is_reported():
-    missing = [m for m in sim.KNOWN_PLANNERS if not sim.planner_available(m)]
-    if not missing:
-        pytest.skip("every planner is available")
-    with pytest.raises(sim.PlannerUnavailableError, match="not available in this build"):
-        sim.run_episode(open_grid(), (1.0, 1.0), (4.0, 4.0), planner=missing[0])
+def test_hybrid_astar_runs_under_dwa(monkeypatch):
+    """ "hybrid-astar" is driven by DWA and its first plan starts from the
+    heading towards the goal (a spy on ho.plan records the call)."""
+    from hevc_otpa import planning
 
+    seen = []
+    real = planning.plan
 
-def test_hybrid_astar_plugs_in_by_name(monkeypatch):
-    """With a stand-in ``hevc_otpa.hybrid`` (Theta* plus headings), the
-    "hybrid-astar" entry is routed, gets ``start_heading``, and runs under DWA."""
-    import sys
-    import types
+    def spy(*args, **kw):
+        if kw.get("method") == "hybrid-astar":
+            seen.append(kw["start_heading"])
+        return real(*args, **kw)
 
-    from hevc_otpa.sim import planners
-
-    seen = {}
-
-    def fake_hybrid_astar(grid, start, goal, clearance, *, start_heading, **kw):
-        seen.setdefault("start_heading", start_heading)  # the initial plan
-        res = ho.plan(grid, start, goal, method="theta*", clearance=clearance)
-        d = np.diff(res.path, axis=0)
-        heading = np.r_[start_heading, np.arctan2(d[:, 1], d[:, 0])]
-        res.extra["poses"] = np.column_stack([res.path, heading])
-        return res
-
-    mod = types.ModuleType("hevc_otpa.hybrid")
-    mod.hybrid_astar = fake_hybrid_astar
-    monkeypatch.setitem(sys.modules, "hevc_otpa.hybrid", mod)
-    planners._route.cache_clear()
-    try:
-        assert sim.planner_available("hybrid-astar")
-        ep = sim.run_episode(open_grid(), (0.6, 0.6), (5.2, 5.0), "hybrid-astar", [], seed=0)
-    finally:
-        planners._route.cache_clear()
+    monkeypatch.setattr(planning, "plan", spy)
+    ep = sim.run_episode(open_grid(), (0.6, 0.6), (5.2, 5.0), "hybrid-astar", [], seed=0)
     assert ep.local == "dwa" and ep.success
-    assert seen["start_heading"] == pytest.approx(np.arctan2(4.4, 4.6))
+    assert seen[0] == pytest.approx(np.arctan2(4.4, 4.6))
     check_limits(ep)

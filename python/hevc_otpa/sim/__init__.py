@@ -42,7 +42,6 @@ from .executor import Episode, ExecutorConfig, Limits, ReplanEvent, run_episode
 from .obstacles import MODES, DiscSet, MovingDisc
 from .planners import (
     KNOWN_PLANNERS,
-    PlannerUnavailableError,
     available_planners,
     planner_available,
 )
@@ -66,7 +65,6 @@ __all__ = [
     "ExecutorConfig",
     "Limits",
     "MovingDisc",
-    "PlannerUnavailableError",
     "ReplanEvent",
     "Scenario",
     "SuccessRate",

@@ -384,8 +384,6 @@ class _Run:
             )
             msg = ""
         except (PlanningError, InvalidInputError) as e:
-            if isinstance(e, _pl.PlannerUnavailableError):
-                raise
             path, msg = None, f"{type(e).__name__}: {e}"
         dt = time.perf_counter() - t0
         self.planning_times.append(dt)
@@ -695,7 +693,7 @@ def run_episode(
         World metres; the start must have clearance > ``robot_radius``, the
         goal clearance ≥ Δ.
     planner : str
-        A name from :data:`hevc_otpa.sim.KNOWN_PLANNERS` available in this build.
+        A name from :data:`hevc_otpa.sim.KNOWN_PLANNERS`.
     obstacles : sequence of MovingDisc
     robot_radius : float
         R, metres.

@@ -4,114 +4,40 @@ Every planner is called as ``ho.plan(grid, start, goal, method=m,
 clearance=Δ, timeout=..., **options)``. Sampling planners (``"rrt*"``,
 ``"rrt-connect"``) additionally get ``seed``; ``"hybrid-astar"`` gets
 ``start_heading`` (and ``goal_heading`` / ``turning_radius`` from the
-options). When ``ho.plan`` does not know ``"hybrid-astar"`` yet, the call
-falls back to :func:`hevc_otpa.hybrid.hybrid_astar`. A planner that is
-neither in :data:`hevc_otpa.planning.METHODS` nor accepted by ``ho.plan``
-raises :class:`PlannerUnavailableError`.
+options) and may back up.
 """
 
 from __future__ import annotations
 
-import functools
-import importlib
-import inspect
-
 import numpy as np
 
 from .. import planning
-from ..errors import InvalidInputError, NoPathError, PlanningError
+from ..errors import InvalidInputError, NoPathError
 from ..grid import OccupancyGrid
 
-__all__ = [
-    "KNOWN_PLANNERS",
-    "PlannerUnavailableError",
-    "available_planners",
-    "call_planner",
-    "planner_available",
-]
+__all__ = ["KNOWN_PLANNERS", "available_planners", "call_planner", "planner_available"]
 
-#: the planners the simulator knows how to call (some may not be built yet)
+#: the planners the simulator can drive (``ho.plan`` methods for 2D maps)
 KNOWN_PLANNERS = ("hevc", "astar", "theta*", "lazy-theta*", "rrt*", "rrt-connect", "hybrid-astar")
 SAMPLING = ("rrt*", "rrt-connect")
 
 
-class PlannerUnavailableError(InvalidInputError):
-    """The planner name is known to the simulator but not implemented in this build."""
-
-
-def _plan_accepts(method: str) -> bool:
-    """Can ``ho.plan`` run ``method`` in this build? (listed in its METHODS and
-    the backing module importable; for names it does not list, a probe call)."""
-    if method in getattr(planning, "METHODS", ()):
-        backing = {"hybrid-astar": "hevc_otpa.hybrid", "rrt*": "hevc_otpa.sampling"}
-        backing["rrt-connect"] = backing["rrt*"]
-        if method in backing:
-            try:
-                importlib.import_module(backing[method])
-            except ImportError:
-                return False
-        return True
-    grid = _probe_grid()
-    kw = _kwargs(method, np.array([0.5, 0.5]), np.array([6.5, 6.5]), 0.0, None, {})
-    try:
-        planning.plan(grid, [0.5, 0.5], [6.5, 6.5], method=method, clearance=0.0, **kw)
-    except (TypeError, ImportError):
-        return False
-    except InvalidInputError as e:
-        return "method" not in str(e)
-    except PlanningError:
-        return True
-    return True
-
-
-@functools.cache
-def _probe_grid() -> OccupancyGrid:
-    return OccupancyGrid(np.zeros((8, 8), dtype=bool), 1.0)
-
-
-def _hybrid_module():
-    try:
-        return importlib.import_module("hevc_otpa.hybrid")
-    except ImportError:
-        return None
-
-
-@functools.cache
-def _route(method: str) -> str | None:
-    """ "plan" (through ho.plan), "hybrid" (hevc_otpa.hybrid), or None."""
-    if _plan_accepts(method):
-        return "plan"
-    if method == "hybrid-astar":
-        mod = _hybrid_module()
-        if mod is not None and hasattr(mod, "hybrid_astar"):
-            return "hybrid"
-    return None
-
-
 def planner_available(method: str) -> bool:
-    """True if ``method`` can be called in this build."""
-    if method not in KNOWN_PLANNERS and method not in getattr(planning, "METHODS", ()):
-        return False
-    return _route(method) is not None
+    """True if the simulator can drive ``method``."""
+    return method in KNOWN_PLANNERS
 
 
 def available_planners() -> tuple[str, ...]:
-    """The planners of :data:`KNOWN_PLANNERS` callable in this build."""
-    return tuple(m for m in KNOWN_PLANNERS if planner_available(m))
+    """The planners of :data:`KNOWN_PLANNERS`."""
+    return KNOWN_PLANNERS
 
 
 def check_planner(method) -> str:
-    """Validate a planner name (``InvalidInputError`` / ``PlannerUnavailableError``)."""
+    """Validate a planner name (``InvalidInputError``)."""
     if not isinstance(method, str):
         raise InvalidInputError(f"planner must be a string, got {type(method).__name__}")
-    known = set(KNOWN_PLANNERS) | set(getattr(planning, "METHODS", ()))
-    if method not in known:
-        raise InvalidInputError(f"planner must be one of {sorted(known)}, got {method!r}")
-    if _route(method) is None:
-        raise PlannerUnavailableError(
-            f"planner {method!r} is not available in this build "
-            f"(available: {', '.join(available_planners())})"
-        )
+    if method not in KNOWN_PLANNERS:
+        raise InvalidInputError(f"planner must be one of {sorted(KNOWN_PLANNERS)}, got {method!r}")
     return method
 
 
@@ -142,8 +68,7 @@ def call_planner(
     start = np.asarray(start, dtype=np.float64)
     goal = np.asarray(goal, dtype=np.float64)
     kw = _kwargs(method, start, goal, clearance, seed, options or {})
-    route = _route(method)
-    if route == "plan" and method == "hybrid-astar":
+    if method == "hybrid-astar":
         # the unicycle can turn on the spot: when no car path leaves the
         # current heading, plan from the other headings (DWA turns the robot)
         h0 = kw.pop("start_heading")
@@ -166,17 +91,9 @@ def call_planner(
         else:
             assert err is not None
             raise err
-    elif route == "plan":
+    else:
         res = planning.plan(
             grid, start, goal, method=method, clearance=clearance, timeout=timeout, **kw
         )
-    elif route == "hybrid":
-        fn = _hybrid_module().hybrid_astar
-        heading = kw.pop("start_heading")
-        if "timeout" in inspect.signature(fn).parameters:
-            kw.setdefault("timeout", timeout)
-        res = fn(grid, start, goal, clearance, start_heading=heading, **kw)
-    else:
-        raise PlannerUnavailableError(f"planner {method!r} is not available in this build")
     path = np.asarray(res.path, dtype=np.float64)[:, :2]
     return np.ascontiguousarray(path), res
