@@ -60,27 +60,16 @@ def variant(base: dict, rng: np.random.Generator, jitter: float) -> tuple[dict, 
 def ompl_baseline(robot, grid, q0, qg, seed):
     """RRT-Connect in joint space to the same goal configuration, shortcut,
     retimed (mplib's structure, with our certified motion validator)."""
-    from hevc_otpa.ompl_backend import plan_joint_path
+    from hevc_otpa.jointpath import plan_joint_space
 
     t0 = time.perf_counter()
-    t_ik = 0.0
-    res = plan_joint_path(
-        robot.lower,
-        robot.upper,
-        q0,
-        qg,
-        lambda q: robot.is_safe(q, grid, DELTA),
-        lambda a, b: robot.segment_is_safe(a, b, grid, DELTA),
-        time_limit=2.0,
-        seed=seed,
-    )
-    t_plan = time.perf_counter() - t0 - t_ik
+    res = plan_joint_space(robot, grid, q0, qg, DELTA, time_limit=2.0, seed=seed)
+    t_plan = time.perf_counter() - t0
     t1 = time.perf_counter()
     traj = ho.retime(robot, res.path)
     t_ret = time.perf_counter() - t1
     return {
         "time": time.perf_counter() - t0,
-        "ik": t_ik,
         "plan": t_plan,
         "retime": t_ret,
         "duration": traj.duration,

@@ -77,6 +77,39 @@ class JointPath:
     diagnostics: dict[str, Any] = field(default_factory=dict)
 
 
+def plan_joint_space(
+    robot: Any,
+    grid: Any,
+    q_a: np.ndarray,
+    q_b: np.ndarray,
+    clearance: float,
+    *,
+    planner: str = "rrtconnect",
+    time_limit: float = 2.0,
+    seed: int = 1,
+    simplify: bool = True,
+) -> Any:
+    """A certified joint-space path ``q_a → q_b`` by OMPL (``OMPLResult``):
+    states must be Δ-safe (:meth:`Robot.is_safe`) and every edge certified
+    (:meth:`Robot.segment_is_safe`); unbounded joints are sampled in [−π, π]."""
+    from . import ompl_backend
+
+    lo = np.where(np.isfinite(robot.lower), robot.lower, -math.pi)
+    hi = np.where(np.isfinite(robot.upper), robot.upper, math.pi)
+    return ompl_backend.plan_joint_path(
+        lo,
+        hi,
+        q_a,
+        q_b,
+        lambda q: robot.is_safe(q, grid, clearance),
+        lambda a, b: robot.segment_is_safe(a, b, grid, clearance),
+        planner=planner,
+        time_limit=time_limit,
+        seed=seed,
+        simplify=simplify,
+    )
+
+
 def densify(path: np.ndarray, step: float) -> np.ndarray:
     """Insert points so consecutive points are at most ``step`` apart (endpoints kept)."""
     out = [path[0]]
@@ -330,8 +363,6 @@ def workspace_to_joint_path(
         raise JointPathError(f"workspace route failed: {failure.reason} (fallback disabled)")
 
     # ------------------------------------------------------------ joint-space route
-    from . import ompl_backend
-
     goal = dense[-1]
     tgt = _target(goal, R)
     if q_goal is not None:
@@ -370,24 +401,14 @@ def workspace_to_joint_path(
                 f"no Δ-safe IK solution for the final ee target {goal.tolist()} "
                 f"(IK outcomes: {sorted(set(reasons))}; workspace route: {failure.reason})"
             )
-    lo = np.where(np.isfinite(robot.lower), robot.lower, -math.pi)
-    hi = np.where(np.isfinite(robot.upper), robot.upper, math.pi)
-
-    def valid(qv: np.ndarray) -> bool:
-        return robot.is_safe(qv, grid, delta)
-
-    def motion(qa: np.ndarray, qb: np.ndarray) -> bool:
-        return robot.segment_is_safe(qa, qb, grid, delta)
-
     t2 = time.perf_counter()
     try:
-        res = ompl_backend.plan_joint_path(
-            lo,
-            hi,
+        res = plan_joint_space(
+            robot,
+            grid,
             q0,
             qg,
-            valid,
-            motion,
+            delta,
             planner=planner,
             time_limit=time_limit,
             seed=seed,

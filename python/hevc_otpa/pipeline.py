@@ -162,20 +162,9 @@ def _join(robot, grid, qa, qb, delta, seed, time_limit) -> np.ndarray:
         return np.array([qa])
     if robot.segment_is_safe(qa, qb, grid, delta):
         return np.array([qa, qb])
-    from . import ompl_backend
+    from .jointpath import plan_joint_space
 
-    lo = np.where(np.isfinite(robot.lower), robot.lower, -math.pi)
-    hi = np.where(np.isfinite(robot.upper), robot.upper, math.pi)
-    res = ompl_backend.plan_joint_path(
-        lo,
-        hi,
-        qa,
-        qb,
-        lambda q: robot.is_safe(q, grid, delta),
-        lambda a, b: robot.segment_is_safe(a, b, grid, delta),
-        time_limit=time_limit,
-        seed=seed,
-    )
+    res = plan_joint_space(robot, grid, qa, qb, delta, time_limit=time_limit, seed=seed)
     return res.path
 
 
