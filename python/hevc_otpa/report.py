@@ -668,6 +668,11 @@ btn.onclick = function () {
 """
 
 
+def _mesh_xyz(v: np.ndarray, f: np.ndarray) -> dict[str, np.ndarray]:
+    """Vertices (V, 3) and triangles (F, 3) as plotly ``Mesh3d`` keyword arguments."""
+    return dict(x=v[:, 0], y=v[:, 1], z=v[:, 2], i=f[:, 0], j=f[:, 1], k=f[:, 2])
+
+
 def _robot_mesh(robot: Any, q: np.ndarray, unit: tuple) -> tuple[np.ndarray, np.ndarray]:
     v0, f0 = unit
     c, r, _ = robot.link_spheres(q)
@@ -702,12 +707,7 @@ def scene_html(
         floor = bool(max(ext[0], ext[1]) > 1.0 and ext[2] < 0.1)  # a table top or a floor
         data.append(
             go.Mesh3d(
-                x=v[:, 0],
-                y=v[:, 1],
-                z=v[:, 2],
-                i=f[:, 0],
-                j=f[:, 1],
-                k=f[:, 2],
+                **_mesh_xyz(v, f),
                 color="#c8b89a" if floor else "#8c8c8c",
                 opacity=0.35 if floor else 0.55,
                 flatshading=True,
@@ -760,12 +760,7 @@ def scene_html(
         v, f = _robot_mesh(robot, traj.q[idx], unit)
         data.append(
             go.Mesh3d(
-                x=v[:, 0],
-                y=v[:, 1],
-                z=v[:, 2],
-                i=f[:, 0],
-                j=f[:, 1],
-                k=f[:, 2],
+                **_mesh_xyz(v, f),
                 color="#5b8cc9",
                 opacity=0.18,
                 name=f"spheres t = {traj.t[idx]:.2f} s",
@@ -780,12 +775,7 @@ def scene_html(
     i_robot = len(data)
     data.append(
         go.Mesh3d(
-            x=v[:, 0],
-            y=v[:, 1],
-            z=v[:, 2],
-            i=f[:, 0],
-            j=f[:, 1],
-            k=f[:, 2],
+            **_mesh_xyz(v, f),
             color="#1f5fbf",
             opacity=0.7,
             flatshading=True,
