@@ -337,10 +337,7 @@ def plan_trajectory(
         ee_clearance = min(delta + _hand_radius(robot), 0.95 * float(d_ends.min()))
         ee_clearance = max(ee_clearance, 0.0)
     if method == "hevc":  # build the lattice here: a per-grid cost, not a per-query one
-        try:
-            plan(grid, p0, p0, method="hevc", clearance=float(ee_clearance))
-        except PlanningError:
-            pass
+        grid._core.prepare("hevc", float(ee_clearance))
     stages["grid"] = time.perf_counter() - t0
 
     # -------------------------------------------------------------- search

@@ -173,8 +173,8 @@ def plan(
         if weights is not None or max_expansions is not None:
             raise InvalidInputError(f"{method} takes timeout (seconds), not weights/max_expansions")
         # endpoint validity with the same checks and messages as the core planners
-        grid._core.plan("astar", s, s, clearance, 1, None, None)
-        grid._core.plan("astar", g, g, clearance, 1, None, None)
+        grid._core.check_endpoint(s, clearance, "start")
+        grid._core.check_endpoint(g, clearance, "goal")
         return plan_rrt(grid, s, g, clearance, method, timeout=timeout, **options)
     if options:
         raise InvalidInputError(f"unexpected options for method {method!r}: {sorted(options)}")

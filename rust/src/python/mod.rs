@@ -22,7 +22,7 @@ use crate::search::hevc::{hevc, Lattice, Weights};
 use crate::search::hybrid_astar::{hybrid_astar, HybridConfig, HybridQuery};
 use crate::search::visgraph::{visgraph, VisGraph};
 use crate::search::{
-    astar::astar, theta::theta_star, theta::Variant, Limits, Plan, Query, Workspace,
+    astar::astar, check_endpoint, theta::theta_star, theta::Variant, Limits, Plan, Query, Workspace,
 };
 
 /// (D per point, nearest obstacle point per point).
@@ -531,6 +531,43 @@ impl CoreGrid {
         with_grid!(self, g, D, {
             let a = g.to_cell_units_snapped(&arr::<D>(py, "p", &p)?);
             Ok(point_valid_zero(g, &a))
+        })
+    }
+
+    /// Builds (and caches) what `method_name` needs for this grid at
+    /// `clearance` metres — the HEVC lattice, the visibility graph — without
+    /// running a query, so that a caller can pay it up front.
+    fn prepare(&self, py: Python<'_>, method_name: &str, clearance: f64) -> PyResult<()> {
+        let m = method(py, method_name)?;
+        with_grid!(self, g, D, {
+            self.planner::<D>(py, m, clearance / g.resolution(), Weights::default())
+                .map(|_| ())
+        })
+    }
+
+    /// Raises the planners' error unless world point `p` is a valid start or
+    /// goal at `clearance` metres (inside the grid, finite, D ≥ Δ; Δ = 0: not
+    /// inside O nor at a pinch); `name` goes in the message.
+    fn check_endpoint(
+        &self,
+        py: Python<'_>,
+        p: Vec<f64>,
+        clearance: f64,
+        name: &str,
+    ) -> PyResult<()> {
+        finite(py, name, &p)?;
+        with_grid!(self, g, D, {
+            let q = query::<D>(py, g, &p, &p, clearance, Limits::default())?;
+            if !(q.delta.is_finite() && q.delta >= 0.0) {
+                return Err(bad(
+                    py,
+                    format!("clearance must be finite and >= 0, got {clearance}"),
+                ));
+            }
+            if !g.contains(&q.start) {
+                return Err(bad(py, format!("{name} {p:?} is outside the grid bounds")));
+            }
+            check_endpoint(g, name, &q.start, q.delta).map_err(|e| to_py_err(py, e))
         })
     }
 
