@@ -1106,6 +1106,23 @@ class CollisionChecker:
         P = H[:, :, :3, :].reshape(T, 3 * self._nj, 4) @ self._cl_h
         return P.reshape(T, -1)[:, self._flat]
 
+    def centres_batch(
+        self, data: pin.Data, Q: np.ndarray, *, jacobians: bool = False
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """World sphere centres (T, S, 3) at every row of Q (T, nv), and the
+        world-frame joint Jacobians (T, 6, nv) when ``jacobians``."""
+        model, T = self.model, len(Q)
+        H = np.empty((T, self._nj, 4, 4))
+        J = np.empty((T, 6, model.nv)) if jacobians else None
+        for t in range(T):
+            if jacobians:
+                pin.computeJointJacobians(model, data, Q[t])
+                J[t] = data.J
+            else:
+                pin.forwardKinematics(model, data, Q[t])
+            H[t] = self._placements(data)
+        return self.centres_from_placements(H), J
+
     def link_spheres(
         self, data: pin.Data, q: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -1258,24 +1275,12 @@ class CollisionChecker:
         # spheres whose EDT lower bound already reaches the cap use that bound.
         l_max = float(L.max()) if len(L) else 0.0
         cap = delta + self.rmax + min(l_max, initial_step) + 1e-3
-        model = self.model
-        nj, nv = self._nj, model.nv
         core = grid._core if use_env else None
         bounds = _grid_bounds(grid) if use_env else None
 
         def evaluate(ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, float | None, str]:
             T = len(ts)
-            H = np.empty((T, nj, 4, 4))
-            J = np.empty((T, 6, nv))
-            for t in range(T):
-                q = qa + ts[t] * (qb - qa)
-                if use_env:
-                    pin.computeJointJacobians(model, data, q)
-                    J[t] = data.J
-                else:
-                    pin.forwardKinematics(model, data, q)
-                H[t] = self._placements(data)
-            C = self.centres_from_placements(H)  # (T, S, 3)
+            C, J = self.centres_batch(data, qa + ts[:, None] * (qb - qa), jacobians=use_env)
             tau_e = np.zeros((T, 0))
             tau_p = np.zeros((T, 0))
             if use_env:

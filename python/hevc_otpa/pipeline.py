@@ -98,14 +98,9 @@ def sampled_clearance(robot: Any, grid: Any, Q: np.ndarray) -> np.ndarray:
     from .collision import _grid_bounds
 
     chk = robot._collision()
-    model, data = robot.model, robot.data
     Q = np.atleast_2d(np.asarray(Q, dtype=np.float64))
     idx = chk._env_moving
-    H = np.empty((len(Q), model.njoints, 4, 4))
-    for t, q in enumerate(Q):
-        pin.forwardKinematics(model, data, q)
-        H[t] = chk._placements(data)
-    C = chk.centres_from_placements(H)[:, idx]  # (T, E, 3)
+    C = chk.centres_batch(robot.data, Q)[0][:, idx]  # (T, E, 3)
     T, E = C.shape[:2]
     r = chk.radii[idx][None]
     lb, ub = _grid_bounds(grid)(C.reshape(-1, 3))

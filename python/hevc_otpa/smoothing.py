@@ -48,7 +48,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 import scipy.sparse as sp
 from toppra.interpolator import AbstractGeometricPath
 
@@ -368,16 +367,11 @@ class _Linearizer:
 
     def __call__(self, Q: np.ndarray) -> tuple[np.ndarray, Any]:
         """(T, nq) → values (T, E) and ``grad(t, e)`` → (m, nv) for selected pairs."""
-        chk, model, data = self.chk, self.robot.model, self.robot.data
+        chk = self.chk
         T = len(Q)
         E = len(self.idx)
-        Js = np.empty((T, 6, model.nv))
-        H = np.empty((T, model.njoints, 4, 4))
-        for t in range(T):
-            pin.computeJointJacobians(model, data, Q[t])
-            Js[t] = data.J
-            H[t] = chk._placements(data)
-        C = chk.centres_from_placements(H)[:, self.idx]  # (T, E, 3)
+        C_all, Js = chk.centres_batch(self.robot.data, Q, jacobians=True)
+        C = C_all[:, self.idx]  # (T, E, 3)
         flat = C.reshape(-1, 3)
         lb, _ = self.bounds(flat)
         d = np.minimum(lb, self.cap)
