@@ -30,7 +30,6 @@ import numbers
 
 import numpy as np
 
-from . import metrics
 from .errors import InvalidInputError
 from .grid import OccupancyGrid, _point
 from .result import PlanResult
@@ -169,18 +168,15 @@ def hybrid_astar(
         timeout,
     )
     path = np.ascontiguousarray(poses[:, :2])
-    return PlanResult(
-        path=path,
-        length=metrics.path_length(path),
-        nodes_expanded=int(expanded),
-        runtime_s=float(runtime),
-        min_clearance=grid.path_clearance(path),
+    return PlanResult.from_path(
+        grid,
+        path,
         method="hybrid-astar",
         clearance=clearance,
-        nodes_generated=int(generated),
-        los_checks=int(los),
-        turn_total=metrics.turn_total(path),
-        curvature_var=metrics.curvature_var(path),
+        nodes_expanded=expanded,
+        runtime_s=runtime,
+        nodes_generated=generated,
+        los_checks=los,
         extra={
             "poses": poses,
             "directions": dirs,

@@ -18,7 +18,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import metrics
 from ._core import hevc_default_weights
 from .errors import InvalidInputError, PlanningError
 from .grid import OccupancyGrid, _point, _points
@@ -93,18 +92,15 @@ def _check(grid, method: str, clearance: float):
 
 def _result(grid: OccupancyGrid, raw, method: str, clearance: float) -> PlanResult:
     path, expanded, generated, los, runtime = raw
-    return PlanResult(
-        path=path,
-        length=metrics.path_length(path),
-        nodes_expanded=int(expanded),
-        runtime_s=float(runtime),
-        min_clearance=grid.path_clearance(path),
+    return PlanResult.from_path(
+        grid,
+        path,
         method=method,
         clearance=clearance,
-        nodes_generated=int(generated),
-        los_checks=int(los),
-        turn_total=metrics.turn_total(path),
-        curvature_var=metrics.curvature_var(path),
+        nodes_expanded=expanded,
+        runtime_s=runtime,
+        nodes_generated=generated,
+        los_checks=los,
     )
 
 

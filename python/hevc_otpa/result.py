@@ -47,3 +47,36 @@ class PlanResult:
     turn_total: float = 0.0
     curvature_var: float = 0.0
     extra: dict = field(default_factory=dict)
+
+    @classmethod
+    def from_path(
+        cls,
+        grid,
+        path: np.ndarray,
+        *,
+        method: str,
+        clearance: float,
+        nodes_expanded: int,
+        runtime_s: float,
+        nodes_generated: int = 0,
+        los_checks: int = 0,
+        extra: dict | None = None,
+    ) -> PlanResult:
+        """A result for ``path`` on ``grid``, with the derived fields (length,
+        exact minimum clearance, turning and curvature) computed once, here."""
+        from . import metrics
+
+        return cls(
+            path=path,
+            length=metrics.path_length(path),
+            nodes_expanded=int(nodes_expanded),
+            runtime_s=float(runtime_s),
+            min_clearance=grid.path_clearance(path),
+            method=method,
+            clearance=float(clearance),
+            nodes_generated=int(nodes_generated),
+            los_checks=int(los_checks),
+            turn_total=metrics.turn_total(path),
+            curvature_var=metrics.curvature_var(path),
+            extra={} if extra is None else extra,
+        )

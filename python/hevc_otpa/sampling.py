@@ -100,18 +100,15 @@ def plan_rrt(
         raise NoPathError(f"{method}: {e}") from None
     runtime = time.perf_counter() - t0
     path = res.path
-    return PlanResult(
-        path=path,
-        length=metrics.path_length(path),
-        nodes_expanded=int(res.stats.get("vertices", 0)),
-        runtime_s=runtime,
-        min_clearance=grid.path_clearance(path),
+    return PlanResult.from_path(
+        grid,
+        path,
         method=method,
         clearance=delta,
-        nodes_generated=int(res.stats.get("valid_calls", 0)),
-        los_checks=int(res.stats.get("motion_calls", 0)),
-        turn_total=metrics.turn_total(path),
-        curvature_var=metrics.curvature_var(path),
+        nodes_expanded=res.stats.get("vertices", 0),
+        runtime_s=runtime,
+        nodes_generated=res.stats.get("valid_calls", 0),
+        los_checks=res.stats.get("motion_calls", 0),
         extra={
             "raw_path": res.raw_path,
             "raw_length": metrics.path_length(res.raw_path),
