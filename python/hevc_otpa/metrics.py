@@ -87,8 +87,9 @@ def curvature_var(path) -> float:
     return float((w * (k - mean) ** 2).sum() / total)
 
 
-def resample(path, step: float) -> np.ndarray:
-    """The polyline resampled at arc-length spacing ``step`` (ends kept), (M, d).
+def resample(path, step: float | None = None, *, segments: int | None = None) -> np.ndarray:
+    """The polyline resampled uniformly by arc length, ends kept → (M, d): at
+    spacing at most ``step``, or into exactly ``segments`` equal pieces.
 
     Use it before comparing curvature statistics of paths that were sampled
     differently: the discrete curvature of a corner grows as 1/spacing.
@@ -97,6 +98,6 @@ def resample(path, step: float) -> np.ndarray:
     if len(p) < 2:
         return p.copy()
     cum = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))]
-    n = max(1, int(np.ceil(cum[-1] / float(step))))
+    n = int(segments) if segments is not None else max(1, int(np.ceil(cum[-1] / float(step))))
     s = np.linspace(0.0, cum[-1], n + 1)
     return np.stack([np.interp(s, cum, p[:, j]) for j in range(p.shape[1])], axis=1)

@@ -51,6 +51,7 @@ import numpy as np
 import scipy.sparse as sp
 from toppra.interpolator import AbstractGeometricPath
 
+from . import metrics
 from .errors import InvalidInputError, SmoothingError
 
 __all__ = ["BSplinePath", "RestToRestPath", "SmoothingInfo", "smooth", "certify_path"]
@@ -292,17 +293,6 @@ def certify_path(
     return Certificate(True, n_chords, worst)
 
 
-def _resample(Q: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray, float]:
-    """Points along the polyline every ``spacing`` rad (Euclidean), ends kept."""
-    seg = np.linalg.norm(np.diff(Q, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
-    L = float(cum[-1])
-    n = max(3, int(math.ceil(L / spacing)))
-    s = np.linspace(0.0, L, n + 1)
-    P = np.stack([np.interp(s, cum, Q[:, j]) for j in range(Q.shape[1])], axis=1)
-    return P, cum, L
-
-
 def _interpolating_control(P: np.ndarray) -> np.ndarray:
     """Control points (n + 3) whose B-spline passes through P_0..P_n at the span
     boundaries, with triple end points (rest at both ends)."""
@@ -514,9 +504,10 @@ def smooth(
     if not (np.all(Q >= robot.lower) and np.all(Q <= robot.upper)):
         raise InvalidInputError("joint_path leaves the joint limits")
 
-    P, cum, L = _resample(Q, spacing)
+    L = metrics.path_length(Q)
     if L == 0.0:
         raise InvalidInputError("joint_path has no motion (all waypoints equal)")
+    P = metrics.resample(Q, segments=max(3, math.ceil(L / spacing)))
     n = len(P) - 1
     nq = robot.nq
     info = SmoothingInfo(status="start-spline")
