@@ -422,16 +422,20 @@ class _Run:
             return True, pos[np.flatnonzero(bad)[-1]]
         return False, None
 
-    def _adopt(self, path, now, kind, plan_dt, msg=""):
-        path = _dedup(path)
-        self.path = path
-        self.ref = retime(
+    def _timed(self, path) -> TimedPath:
+        """``path`` retimed under the limits from the robot's current speed along it."""
+        return retime(
             path,
             self.limits.v_max,
             self.a_ref,
             self.cfg.corner_tolerance,
             _proj_speed(self.v, path),
         )
+
+    def _adopt(self, path, now, kind, plan_dt, msg=""):
+        path = _dedup(path)
+        self.path = path
+        self.ref = self._timed(path)
         self.t_ref = now
         self.events.append(ReplanEvent(now, self.p.copy(), kind, True, path, plan_dt, msg))
 
@@ -466,13 +470,7 @@ class _Run:
         # 1) the old remainder, retimed from here
         rest = np.vstack([self.p, _locate(old, old_s, s_now), old[old_s > s_now + 1e-9]])
         if self.grid.segment_clearance(rest[0], rest[1]) >= self.static_threat:
-            cand = retime(
-                rest,
-                self.limits.v_max,
-                self.a_ref,
-                self.cfg.corner_tolerance,
-                _proj_speed(self.v, rest),
-            )
+            cand = self._timed(rest)
             bad, where = self._threat(cand, 0.0)
             if not bad:
                 self._adopt(rest, now, "retime", 0.0)
@@ -526,13 +524,7 @@ class _Run:
             return False
         if _arc(path)[-1] >= self.cfg.refresh_gain * remaining:
             return False
-        cand = retime(
-            path,
-            self.limits.v_max,
-            self.a_ref,
-            self.cfg.corner_tolerance,
-            _proj_speed(self.v, path),
-        )
+        cand = self._timed(path)
         if self._threat(cand, 0.0)[0]:
             return False
         self._adopt(path, now, "refresh", dt)
