@@ -333,30 +333,18 @@ impl<'a, const D: usize> Jps2<'a, D> {
         }
     }
 
-    /// Nearest target on row `a` (axis 1) at or beyond `b0` in direction `dir`.
+    /// Nearest target on the line `fixed` of the other axis, at or beyond
+    /// `from` in direction `dir` along axis `along` (0 or 1).
     #[inline]
-    fn cap_row(&self, a: usize, b0: usize, dir: i32) -> Option<usize> {
+    fn cap(&self, along: usize, fixed: usize, from: usize, dir: i32) -> Option<usize> {
         let mut best: Option<usize> = None;
         for &(ta, tb) in &self.tc {
-            if ta == a && ((dir > 0 && tb >= b0) || (dir < 0 && tb <= b0)) {
+            let (on, t) = if along == 1 { (ta, tb) } else { (tb, ta) };
+            if on == fixed && ((dir > 0 && t >= from) || (dir < 0 && t <= from)) {
                 best = Some(match best {
-                    None => tb,
-                    Some(x) if dir > 0 => x.min(tb),
-                    Some(x) => x.max(tb),
-                });
-            }
-        }
-        best
-    }
-    #[inline]
-    fn cap_col(&self, b: usize, a0: usize, dir: i32) -> Option<usize> {
-        let mut best: Option<usize> = None;
-        for &(ta, tb) in &self.tc {
-            if tb == b && ((dir > 0 && ta >= a0) || (dir < 0 && ta <= a0)) {
-                best = Some(match best {
-                    None => ta,
-                    Some(x) if dir > 0 => x.min(ta),
-                    Some(x) => x.max(ta),
+                    None => t,
+                    Some(x) if dir > 0 => x.min(t),
+                    Some(x) => x.max(t),
                 });
             }
         }
@@ -369,7 +357,7 @@ impl<'a, const D: usize> Jps2<'a, D> {
         let cap = if self.tc.is_empty() {
             None
         } else {
-            self.cap_row(a, b0, dir)
+            self.cap(1, a, b0, dir)
         };
         Self::scan(self.row(a), self.row(a - 1), self.row(a + 1), b0, dir, cap)
     }
@@ -379,7 +367,7 @@ impl<'a, const D: usize> Jps2<'a, D> {
         let cap = if self.tc.is_empty() {
             None
         } else {
-            self.cap_col(b, a0, dir)
+            self.cap(0, b, a0, dir)
         };
         Self::scan(self.col(b), self.col(b - 1), self.col(b + 1), a0, dir, cap)
     }
