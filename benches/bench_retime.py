@@ -28,23 +28,9 @@ import platform
 import statistics
 import time
 
-import numpy as np
-
 from hevc_otpa.control import track
 from hevc_otpa.retiming import retime, trapezoidal_timing
 from hevc_otpa.robot import Robot
-
-
-def walk(robot: Robot, seed: int, n: int, step: float = 0.6) -> np.ndarray:
-    rng = np.random.default_rng(seed)
-    w = [robot.ready.copy()]
-    for _ in range(n - 1):
-        w.append(
-            np.clip(
-                w[-1] + rng.uniform(-step, step, robot.nq), robot.lower + 0.2, robot.upper - 0.2
-            )
-        )
-    return np.array(w)
 
 
 def median_ms(fn, repeat: int) -> tuple[float, object]:
@@ -65,7 +51,7 @@ def main() -> None:
     args = ap.parse_args()
 
     robot = Robot.panda(load_geometry=False)
-    paths = [walk(robot, s, args.waypoints) for s in range(args.paths)]
+    paths = [robot.random_walk(args.waypoints, seed=s) for s in range(args.paths)]
     print(
         f"# bench_retime: Panda, {args.paths} paths x {args.waypoints} waypoints, "
         f"median of {args.repeat}; {platform.python_version()}, {platform.machine()}"

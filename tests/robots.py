@@ -21,16 +21,5 @@ CONTINUOUS_URDF = """<?xml version="1.0"?>
 
 
 def joint_walk(robot, seed, n=5, step=0.6):
-    """A seeded random walk of ``n`` waypoints from the ready pose (rad), steps
-    uniform in ±``step`` per joint, kept 0.2 rad inside the limits."""
-    import numpy as np
-
-    rng = np.random.default_rng(seed)
-    w = [robot.ready.copy()]
-    for _ in range(n - 1):
-        w.append(
-            np.clip(
-                w[-1] + rng.uniform(-step, step, robot.nq), robot.lower + 0.2, robot.upper - 0.2
-            )
-        )
-    return np.array(w)
+    """A seeded joint-space random walk of ``n`` waypoints (``Robot.random_walk``)."""
+    return robot.random_walk(n, step, seed)

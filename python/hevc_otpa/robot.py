@@ -836,6 +836,24 @@ class Robot:
         hi = np.where(np.isfinite(self.upper), self.upper, math.pi)
         return gen.uniform(lo, hi)
 
+    def random_walk(
+        self, n: int, step: float = 0.6, seed: int = 0, inset: float = 0.2
+    ) -> np.ndarray:
+        """``n`` seeded joint waypoints (n, nq) from :attr:`ready`: steps uniform
+        in ±``step`` per joint (rad), kept ``inset`` inside the limits — a
+        test and benchmark workload for the joint-space stages."""
+        rng = np.random.default_rng(seed)
+        w = [np.array(self.ready)]
+        for _ in range(int(n) - 1):
+            w.append(
+                np.clip(
+                    w[-1] + rng.uniform(-step, step, self.nq),
+                    self.lower + inset,
+                    self.upper - inset,
+                )
+            )
+        return np.array(w)
+
     def _frame_id(self, frame: str | int | None) -> int:
         if frame is None:
             return self.ee_frame_id
