@@ -299,6 +299,12 @@ def workspace_to_joint_path(
     base = IKConfig() if ik_config is None else ik_config
     cfg = base.replace(max_restarts=0, time_budget=None)
     dense = densify(P, float(step)) if len(P) > 1 else P
+
+    def push(q: np.ndarray, target: np.ndarray, iters: int) -> tuple[np.ndarray, float, int]:
+        return _push(
+            robot, grid, q, target, delta + margin, cfg, rows, iters, nullspace_step, ik_tolerance
+        )
+
     diag: dict[str, Any] = {"n_input": len(P), "n_dense": len(dense), "clearance": delta}
 
     # ------------------------------------------------------------ workspace route
@@ -316,18 +322,7 @@ def workspace_to_joint_path(
                 raise _Failure(
                     k, f"IK failed at point {k} ({sol.reason}, error {sol.pos_error:.2e} m)"
                 )
-            qn, c, n = _push(
-                robot,
-                grid,
-                sol.q,
-                tgt,
-                delta + margin,
-                cfg,
-                rows,
-                nullspace_iterations,
-                nullspace_step,
-                ik_tolerance,
-            )
+            qn, c, n = push(sol.q, tgt, nullspace_iterations)
             pushes += n
             jump = float(np.abs(qn - q).max())
             if jump > max_joint_step:
@@ -381,18 +376,7 @@ def workspace_to_joint_path(
                 if sol.reason == "unreachable":
                     break
                 continue
-            cand, c, _ = _push(
-                robot,
-                grid,
-                sol.q,
-                tgt,
-                delta + margin,
-                cfg,
-                rows,
-                3 * nullspace_iterations,
-                nullspace_step,
-                ik_tolerance,
-            )
+            cand, c, _ = push(sol.q, tgt, 3 * nullspace_iterations)
             if robot.is_safe(cand, grid, delta):
                 qg = cand
                 break
