@@ -9,6 +9,9 @@ version: 1
 units: m
 name: lab bench
 description: specimen tray under an overhanging instrument, 0.5 m in front of a Panda
+# The Panda's base stands on the bench top: that contact is declared, not ignored.
+allowed_contacts:
+  - [panda_link0, bench_top]
 boxes:
   - {name: bench_top, center: [0.40, 0.0, -0.02], size: [1.50, 1.40, 0.04]}
   - {name: tray_floor, center: [0.50, 0.0, 0.005], size: [0.30, 0.40, 0.01]}

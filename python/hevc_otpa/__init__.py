@@ -30,6 +30,8 @@ _LAZY = {
     "Box": ("scene", "Box"),
     "Sphere": ("scene", "Sphere"),
     "Cylinder": ("scene", "Cylinder"),
+    "Capsule": ("scene", "Capsule"),
+    "World": ("world", "World"),
     "Mesh": ("scene", "Mesh"),
     "workspace_to_joint_path": ("jointpath", "workspace_to_joint_path"),
     "JointPath": ("jointpath", "JointPath"),

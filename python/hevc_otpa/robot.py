@@ -31,6 +31,7 @@ import importlib.metadata
 import math
 import os
 import sys
+import weakref
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -40,6 +41,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 
+from . import _core
 from .errors import InvalidInputError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -211,6 +213,18 @@ def _as_vector(x: Any, n: int, name: str) -> np.ndarray:
 # --------------------------------------------------------------------------
 # URDF / SRDF helpers
 # --------------------------------------------------------------------------
+
+
+def _as_rows(Q: Any, n: int) -> np.ndarray:
+    """Q as a C-contiguous (N, n) float64 array."""
+    try:
+        A = np.asarray(Q, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InvalidInputError(f"configurations must be numbers, got {type(Q).__name__}") from None
+    A = np.atleast_2d(A)
+    if A.ndim != 2 or A.shape[1] != n:
+        raise InvalidInputError(f"configurations must have shape (N, {n}), got {np.shape(Q)}")
+    return np.ascontiguousarray(A)
 
 
 def _convert_continuous(xml: str) -> tuple[str, list[str]]:
@@ -991,10 +1005,13 @@ class Robot:
         return solve_ik(self, target, self.ready if q_seed is None else q_seed, cfg, q_prev=q_prev)
 
     # ------------------------------------------------------------------
-    # Sphere collision model (implemented in collision.py)
+    # Collision model: the fitted spheres (collision.py) and the Rust core
+    # (bodies.py, world.py) that decides on the exact geometry
     # ------------------------------------------------------------------
 
     def _collision(self) -> Any:
+        """The sphere checker of :mod:`hevc_otpa.collision` (plots, fitting;
+        the pre-core reference implementation)."""
         checker = self.__dict__.get("_collision_checker")
         if checker is None:
             from .collision import CollisionChecker, fit_sphere_model
@@ -1014,7 +1031,9 @@ class Robot:
         """Override link spheres: ``{link: (centres_local (k, 3), radii (k,))}``
         (centres in the link frame, metres), a ``SphereModel``, or a YAML file
         path (:func:`hevc_otpa.collision.load_spheres_yaml`). Links not given
-        keep their fitted spheres unless ``replace_all``."""
+        keep their fitted spheres unless ``replace_all``. The spheres must
+        cover the link geometry: they only accelerate the checks, whose
+        verdicts are decided on the exact geometry."""
         from . import collision as col
 
         if isinstance(spheres, col.SphereModel):
@@ -1025,58 +1044,210 @@ class Robot:
             base = None if replace_all else self.collision_spheres
             model = col.override_sphere_model(self, base, spheres, replace_all=replace_all)
         self._collision_checker = col.CollisionChecker(self, model)
+        self.__dict__.pop("_core_robot", None)
+        self.__dict__.pop("_envs", None)
+
+    @property
+    def collision_core(self) -> Any:
+        """The Rust collision model (``_core.CoreRobot``), built on first use."""
+        core = self.__dict__.get("_core_robot")
+        if core is None:
+            from .bodies import core_robot
+
+            core = core_robot(self)
+            self._core_robot = core
+        return core
+
+    @property
+    def collision_links(self) -> list[str]:
+        """Names of the links with collision geometry, in core order."""
+        return list(self.collision_core.link_names)
+
+    def collision_env(self, world: Any) -> Any:
+        """The core's check object (``_core.CoreEnv``) for ``world`` (a
+        ``Scene``, ``OccupancyGrid``, ``World`` or None), cached per world."""
+        from .world import as_world
+
+        w = as_world(world)
+        envs = self.__dict__.get("_envs")
+        if envs is None:
+            envs = weakref.WeakKeyDictionary()
+            self._envs = envs
+        env = envs.get(w)
+        if env is None:
+            env = _core.CoreEnv(
+                self.collision_core, w._core, w.allowed_indices(self.collision_links)
+            )
+            envs[w] = env
+        return env
+
+    def motion_bounds(self) -> np.ndarray:
+        """(L, nv): bound (m per rad, or 1 for prismatic joints) on how fast
+        any point of each collision link moves per unit of each coordinate."""
+        return np.asarray(self.collision_core.rho())
 
     def link_spheres(self, q: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """World sphere centres (S, 3), radii (S,) and link index (S,) (into
         ``collision_spheres.link_names``) at ``q``."""
         return self._collision().link_spheres(self.data, _as_vector(q, self.nq, "q"))
 
-    def clearance(self, q: Any, grid: Any, *, return_all: bool = False, **kwargs: Any) -> Any:
-        """Sphere clearance ``min_i D(c_i(q)) - r_i`` (m) and its gradient (nv,).
+    def clearance(
+        self,
+        q: Any,
+        world: Any,
+        *,
+        return_all: bool = False,
+        gradient: bool = True,
+        cap: float = 1.0,
+    ) -> Any:
+        """Exact clearance (m) of the robot's collision geometry to ``world``.
 
-        ``return_all=True``: per sphere, (E,) values and (E, nv) gradients.
-        ``gradient=False`` returns the value(s) only; ``include_static=True``
-        adds the spheres of the fixed base; ``cap`` returns
-        ``min(D, cap) - r`` (a cheaper lower bound). See
-        :meth:`hevc_otpa.collision.CollisionChecker.clearance`.
+        The minimum over the links (the fixed base included, allowed contacts
+        excepted) of the exact link–obstacle distance, capped at ``cap`` m
+        (negative inside a solid), with its gradient (nv,) from the witness
+        points: ``(value, gradient)``, or the value alone with
+        ``gradient=False``. ``return_all=True`` gives per link (L,) values and
+        (L, nv) gradients (links in :attr:`collision_links` order).
+        ``world``: a ``Scene``, ``OccupancyGrid`` or ``World``.
         """
         qa = _as_vector(q, self.nq, "q")
-        return self._collision().clearance(self.data, qa, grid, return_all=return_all, **kwargs)
+        env = self.collision_env(world)
+        if return_all:
+            d, _, g = env.link_clearances(qa, float(cap))
+            return (np.asarray(d), np.asarray(g)) if gradient else np.asarray(d)
+        value, grad, _ = env.clearance(qa, float(cap))
+        return (float(value), np.asarray(grad)) if gradient else float(value)
 
-    def self_clearance(self, q: Any, *, return_all: bool = False) -> Any:
-        """Min over the checked sphere pairs of ``|c_a - c_b| - r_a - r_b`` (m)."""
+    def clearance_many(self, Q: Any, world: Any, *, cap: float = 1.0) -> np.ndarray:
+        """:meth:`clearance` values (N,) at the rows of Q (N, nq), in parallel."""
+        return np.asarray(self.collision_env(world).clearance_many(_as_rows(Q, self.nq), cap))
+
+    def self_clearance(self, q: Any, *, return_all: bool = False, cap: float = 1.0) -> Any:
+        """Exact distance (m, capped) between the links of the self pairs:
+        the minimum, or (P,) per pair with ``return_all``."""
         qa = _as_vector(q, self.nq, "q")
-        return self._collision().self_clearance(self.data, qa, return_all=return_all)
+        d = np.asarray(self.collision_env(None).pair_clearances(qa, float(cap)))
+        if return_all:
+            return d
+        return float(d.min()) if len(d) else math.inf
 
     def is_safe(
-        self, q: Any, grid: Any, clearance: float = 0.0, *, self_margin: float = 0.0
+        self,
+        q: Any,
+        world: Any,
+        clearance: float = 0.0,
+        *,
+        self_clearance: float = 0.0,
+        self_margin: float | None = None,
     ) -> bool:
-        """Within the limits, sphere clearance >= ``clearance`` (Δ, m; ``grid``
-        may be None) and self-clearance >= ``self_margin``."""
+        """Inside the limits, every link ≥ ``clearance`` (Δ, m) from ``world``
+        (None: no obstacles) and every self pair ≥ ``self_clearance`` apart.
+
+        Never optimistic: decided on the exact geometry (minus 1e-9 m); a
+        configuration whose exact clearances exceed the margins by 1e-9 m is
+        accepted. ``self_margin`` is the former name of ``self_clearance``.
+        """
         qa = _as_vector(q, self.nq, "q")
-        if not (np.all(qa >= self.lower) and np.all(qa <= self.upper)):
-            return False
-        chk = self._collision()
-        if chk.self_clearance(self.data, qa) < self_margin:
-            return False
-        return grid is None or chk.clearance(self.data, qa, grid, gradient=False) >= clearance
+        sm = self_clearance if self_margin is None else self_margin
+        kind = self.collision_env(world).check(qa, float(clearance), float(sm))[0]
+        return kind == "safe"
+
+    def check(
+        self, q: Any, world: Any, clearance: float = 0.0, *, self_clearance: float = 0.0
+    ) -> tuple[str, str | None, str | None, float]:
+        """Why ``q`` is (not) safe: ``(verdict, a, b, distance)`` with verdict
+        ``"safe"``, ``"limits"`` (a: the joint), ``"collision"`` (a: link,
+        b: obstacle) or ``"self-collision"`` (a, b: links); ``distance`` is
+        the lower bound found (m)."""
+        from .world import as_world
+
+        qa = _as_vector(q, self.nq, "q")
+        w = as_world(world)
+        kind, a, b, d = self.collision_env(w).check(qa, float(clearance), float(self_clearance))
+        links = self.collision_links
+        if kind == "limits":
+            return kind, self.joint_names[a], None, float("nan")
+        if kind == "collision":
+            return kind, links[a], ("grid" if b == -2 else w.names[b]), float(d)
+        if kind == "self-collision":
+            return kind, links[a], links[b], float(d)
+        return kind, None, None, float(d)
+
+    def is_safe_many(
+        self, Q: Any, world: Any, clearance: float = 0.0, *, self_clearance: float = 0.0
+    ) -> np.ndarray:
+        """:meth:`is_safe` (N,) bool at the rows of Q (N, nq), in parallel."""
+        return np.asarray(
+            self.collision_env(world).check_many(
+                _as_rows(Q, self.nq), float(clearance), float(self_clearance)
+            )
+        )
 
     def segment_is_safe(
-        self, q_a: Any, q_b: Any, grid: Any, clearance: float = 0.0, **kwargs: Any
+        self, q_a: Any, q_b: Any, world: Any, clearance: float = 0.0, **kwargs: Any
     ) -> bool:
         """Certified check of the joint-space segment ``q_a → q_b`` (never a
-        false True); options as :meth:`hevc_otpa.collision.CollisionChecker.certify_segment`."""
-        return self.certify_segment(q_a, q_b, grid, clearance, **kwargs).safe
+        false True); options as :meth:`certify_segment`."""
+        return self.certify_segment(q_a, q_b, world, clearance, **kwargs).safe
 
     def certify_segment(
-        self, q_a: Any, q_b: Any, grid: Any, clearance: float = 0.0, **kwargs: Any
+        self,
+        q_a: Any,
+        q_b: Any,
+        world: Any,
+        clearance: float = 0.0,
+        *,
+        self_clearance: float = 0.0,
+        self_margin: float | None = None,
+        min_step: float = 1e-4,
+        max_evaluations: int = 20000,
+        band: float = 0.02,
     ) -> Any:
-        """:meth:`segment_is_safe` with details (a ``SegmentCertificate``)."""
+        """Certify every configuration of ``q_a → q_b`` (a ``SegmentCertificate``).
+
+        Each link moves at most ``Σ_i ρ_li |Δq_i|`` metres per unit of the
+        segment parameter (:meth:`motion_bounds`, sharpened at each sample by
+        the link's distance to each joint axis); a sample whose exact
+        clearance exceeds Δ by m certifies the neighbourhood that bound keeps
+        within m, and the segment is split until the certified neighbourhoods
+        cover it (see ``rust/src/arm/certify.rs``). ``reason``: "certified",
+        "limits", "collision", "self-collision", "min-step" (an interval
+        shorter than ``min_step`` rad could not be certified: the segment
+        passes within a hair of Δ) or "max-evaluations".
+        """
+        from .collision import SegmentCertificate
+
         qa = _as_vector(q_a, self.nq, "q_a")
         qb = _as_vector(q_b, self.nq, "q_b")
-        return self._collision().certify_segment(
-            self.data, qa, qb, grid, float(clearance), lower=self.lower, upper=self.upper, **kwargs
+        sm = self_clearance if self_margin is None else self_margin
+        safe, why, _, _, evals, t = self.collision_env(world).certify(
+            qa, qb, float(clearance), float(sm), float(min_step), int(max_evaluations), float(band)
         )
+        return SegmentCertificate(bool(safe), str(why), int(evals), None if safe else float(t))
+
+    def certify_segments(
+        self,
+        QA: Any,
+        QB: Any,
+        world: Any,
+        clearance: float = 0.0,
+        *,
+        self_clearance: float = 0.0,
+        min_step: float = 1e-4,
+        max_evaluations: int = 20000,
+        band: float = 0.02,
+    ) -> np.ndarray:
+        """:meth:`segment_is_safe` (N,) for the segments ``QA[k] → QB[k]``, in parallel."""
+        safe, _ = self.collision_env(world).certify_many(
+            _as_rows(QA, self.nq),
+            _as_rows(QB, self.nq),
+            float(clearance),
+            float(self_clearance),
+            float(min_step),
+            int(max_evaluations),
+            float(band),
+        )
+        return np.asarray(safe)
 
     def __repr__(self) -> str:
         return (

@@ -66,11 +66,12 @@ entry and the field, e.g. ``scene.yaml: boxes[2] (wall): Box.size[1] must be
 from __future__ import annotations
 
 import dataclasses
-import functools
+import hashlib
 import json
 import math
 import os
 import re
+from collections import OrderedDict
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -84,6 +85,7 @@ from .grid import OccupancyGrid
 
 __all__ = [
     "Box",
+    "Capsule",
     "Cylinder",
     "Mesh",
     "Scene",
@@ -281,14 +283,86 @@ class Cylinder:
         return np.hypot(dr, dz)
 
 
-@functools.lru_cache(maxsize=32)
-def _read_mesh(path: str, mtime_ns: int, size: int):
-    """(vertices (V, 3) float64, faces (F, 3) int64, closed (F,) bool) of a mesh
-    file; ``closed[f]``: face f's connected component is a closed surface."""
+@dataclass(frozen=True)
+class Capsule:
+    """A solid capsule: the points within ``radius`` (m) of the segment of
+    full ``length`` (m) along the local z axis through ``center``, oriented by ``rpy``."""
+
+    center: tuple[float, float, float]
+    radius: float
+    length: float
+    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    name: str | None = None
+
+    def __post_init__(self):
+        _set(self, "center", _floats(self.center, 3, "Capsule.center"))
+        _set(self, "radius", _positive(self.radius, "Capsule.radius"))
+        length = float(self.length) if isinstance(self.length, (int, float)) else self.length
+        if not (isinstance(length, float) and math.isfinite(length) and length >= 0):
+            raise InvalidInputError(f"Capsule.length must be finite and >= 0, got {self.length!r}")
+        _set(self, "length", length)
+        _set(self, "rpy", _floats(self.rpy, 3, "Capsule.rpy"))
+        _set(self, "name", _name(self.name, "Capsule.name"))
+
+    @property
+    def rotation(self) -> np.ndarray:
+        return rpy_to_matrix(self.rpy)
+
+    @property
+    def axis(self) -> np.ndarray:
+        """Unit axis (the local z) in world."""
+        return self.rotation[:, 2]
+
+    def ends(self) -> tuple[np.ndarray, np.ndarray]:
+        """The two end points of the axis segment (m)."""
+        c, h = np.asarray(self.center), 0.5 * self.length * self.axis
+        return c - h, c + h
+
+    @property
+    def volume(self) -> float:
+        return math.pi * self.radius**2 * (self.length + 4.0 * self.radius / 3.0)
+
+    def aabb(self) -> tuple[np.ndarray, np.ndarray]:
+        a, b = self.ends()
+        return np.minimum(a, b) - self.radius, np.maximum(a, b) + self.radius
+
+    def distance(self, points) -> np.ndarray:
+        p = np.asarray(points, dtype=np.float64)
+        a, b = self.ends()
+        ab = b - a
+        t = np.clip((p - a) @ ab / max(float(ab @ ab), 1e-300), 0.0, 1.0)
+        d = np.linalg.norm(p - (a + t[:, None] * ab), axis=1)
+        return np.maximum(d - self.radius, 0.0)
+
+
+def _read_mesh(path: str):
+    """(sha256 of the file's bytes, vertices (V, 3), faces (F, 3), closed (F,))."""
+    try:
+        data = Path(path).read_bytes()
+    except OSError as e:
+        raise InvalidInputError(f"Mesh.path: cannot read {path}: {e}") from None
+    sha = hashlib.sha256(data).hexdigest()
+    hit = _MESHES.get(sha)
+    if hit is None:
+        hit = _parse_mesh(data, Path(path).suffix.lower().lstrip(".") or "stl", path)
+        _MESHES[sha] = hit
+        while len(_MESHES) > 32:
+            _MESHES.popitem(last=False)
+    return (sha, *hit)
+
+
+_MESHES: OrderedDict[str, tuple] = OrderedDict()
+
+
+def _parse_mesh(data: bytes, file_type: str, path: str):
+    """(vertices (V, 3) float64, faces (F, 3) int64, closed (F,) bool) of mesh
+    bytes; ``closed[f]``: face f's connected component is a closed surface."""
+    import io
+
     import trimesh
 
     try:
-        m = trimesh.load(path, force="mesh")
+        m = trimesh.load(io.BytesIO(data), file_type=file_type, force="mesh")
     except Exception as e:  # trimesh raises many types
         raise InvalidInputError(f"Mesh.path: cannot read {path}: {e}") from None
     if not isinstance(m, trimesh.Trimesh) or len(m.faces) == 0:
@@ -381,6 +455,8 @@ class Mesh:
     scale: float | tuple[float, float, float] = 1.0
     solid: bool | None = None
     name: str | None = None
+    #: SHA-256 of the file's bytes when the mesh was built (part of equality).
+    sha256: str = field(default="", init=False, repr=False)
 
     def __post_init__(self):
         if not isinstance(self.path, (str, os.PathLike)):
@@ -397,15 +473,17 @@ class Mesh:
         if self.solid not in (None, True, False):
             raise InvalidInputError(f"Mesh.solid must be None, True or False, got {self.solid!r}")
         _set(self, "name", _name(self.name, "Mesh.name"))
-        self._raw()  # read (and cache) now, so that a bad file fails here
+        # own a snapshot of the file: rewriting it later changes nothing here
+        sha, v, f, closed = _read_mesh(self.path)
+        _set(self, "sha256", sha)
+        _set(self, "_data", (v, f, closed))
         if self.solid is True and not self.closed:
             raise InvalidInputError(
                 f"Mesh.solid is True but {self.path} is not a closed (watertight) mesh"
             )
 
     def _raw(self):
-        st = os.stat(self.path)
-        return _read_mesh(self.path, st.st_mtime_ns, st.st_size)
+        return self._data  # type: ignore[attr-defined]
 
     @property
     def transform(self) -> np.ndarray:
@@ -464,7 +542,13 @@ class Mesh:
         return out
 
 
-_PRIMITIVES = {"boxes": Box, "spheres": Sphere, "cylinders": Cylinder, "meshes": Mesh}
+_PRIMITIVES = {
+    "boxes": Box,
+    "spheres": Sphere,
+    "cylinders": Cylinder,
+    "capsules": Capsule,
+    "meshes": Mesh,
+}
 
 
 # ------------------------------------------------------------------- scene
@@ -477,6 +561,10 @@ class Scene:
     spheres: tuple[Sphere, ...] = field(default=())
     cylinders: tuple[Cylinder, ...] = field(default=())
     meshes: tuple[Mesh, ...] = field(default=())
+    capsules: tuple[Capsule, ...] = field(default=())
+    #: ``(robot link, object name)`` contacts never reported (a base on its
+    #: mounting plate), as in MoveIt's allowed collision matrix.
+    allowed_contacts: tuple[tuple[str, str], ...] = field(default=())
 
     def __post_init__(self):
         for key, cls in _PRIMITIVES.items():
@@ -495,14 +583,56 @@ class Scene:
                     )
                 out.append(it)
             _set(self, key, tuple(out))
+        pairs = []
+        for n, pair in enumerate(self.allowed_contacts or ()):
+            if (
+                isinstance(pair, (str, bytes))
+                or len(pair) != 2
+                or not all(isinstance(x, str) and x for x in pair)
+            ):
+                raise InvalidInputError(
+                    f"Scene.allowed_contacts[{n}] must be a (robot link, object name) pair, "
+                    f"got {pair!r}"
+                )
+            pairs.append((pair[0], pair[1]))
+        names = {o.name for o in self.objects() if o.name}
+        for link, obj in pairs:
+            if obj not in names:
+                raise InvalidInputError(
+                    f"Scene.allowed_contacts: ({link!r}, {obj!r}) names no object of the scene; "
+                    f"named objects are {sorted(names)}"
+                )
+        _set(self, "allowed_contacts", tuple(sorted(set(pairs))))
 
     # ------------------------------------------------------------ basics
     def __len__(self) -> int:
-        return len(self.boxes) + len(self.spheres) + len(self.cylinders) + len(self.meshes)
+        return len(self.objects())
 
     def objects(self) -> list:
-        """All primitives, boxes first, then spheres, cylinders, meshes."""
-        return [*self.boxes, *self.spheres, *self.cylinders, *self.meshes]
+        """All primitives, boxes first, then spheres, cylinders, capsules, meshes."""
+        return [*self.boxes, *self.spheres, *self.cylinders, *self.capsules, *self.meshes]
+
+    def content_key(self) -> str:
+        """SHA-256 of every number of the scene and its meshes' bytes (what
+        caches of grids and worlds are keyed on)."""
+        key = self.__dict__.get("_content_key")
+        if key is None:
+            from .world import content_hash
+
+            parts: list[Any] = [SCHEMA_VERSION, self.allowed_contacts]
+            for o in self.objects():
+                fields = [getattr(o, f) for f in _FIELDS[type(o)] if f != "path"]
+                parts.append((type(o).__name__, fields, getattr(o, "sha256", None)))
+            key = content_hash(*parts)
+            _set(self, "_content_key", key)
+        return key
+
+    def world(self):
+        """The exact :class:`~hevc_otpa.world.World` of this scene (cached on
+        :meth:`content_key`)."""
+        from .world import World
+
+        return World.from_scene(self)
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned extent (lo (3,), hi (3,)) of all geometry, metres."""
@@ -604,7 +734,7 @@ class Scene:
         paths are resolved against ``base_dir`` (default: the working directory)."""
         if not isinstance(data, Mapping):
             raise InvalidInputError(f"a scene must be a mapping, got {type(data).__name__}")
-        allowed = {"version", "units", "name", "description", *_PRIMITIVES}
+        allowed = {"version", "units", "name", "description", "allowed_contacts", *_PRIMITIVES}
         unknown = sorted(set(data) - allowed)
         if unknown:
             raise InvalidInputError(
@@ -622,6 +752,12 @@ class Scene:
             if not isinstance(items, list):
                 raise InvalidInputError(f"{key} must be a list, got {type(items).__name__}")
             kw[key] = [_from_entry(kind, it, f"{key}[{n}]", base_dir) for n, it in enumerate(items)]
+        contacts = data.get("allowed_contacts") or []
+        if not isinstance(contacts, list):
+            raise InvalidInputError(
+                f"allowed_contacts must be a list of [link, object] pairs, got {contacts!r}"
+            )
+        kw["allowed_contacts"] = [tuple(c) if isinstance(c, list) else c for c in contacts]
         return cls(**kw)
 
     def to_dict(self, base_dir=None) -> dict[str, Any]:
@@ -632,6 +768,8 @@ class Scene:
             items = getattr(self, key)
             if items:
                 out[key] = [_to_entry(it, base_dir) for it in items]
+        if self.allowed_contacts:
+            out["allowed_contacts"] = [list(p) for p in self.allowed_contacts]
         return out
 
     @classmethod
@@ -690,6 +828,13 @@ class Scene:
                     radius=c.radius, height=c.height, sections=sections, transform=t
                 )
             )
+        for c in self.capsules:
+            t = np.eye(4)
+            t[:3, :3], t[:3, 3] = c.rotation, c.center
+            parts.append(
+                trimesh.creation.capsule(height=c.length, radius=c.radius, count=[sections, sections])
+                .apply_transform(t)
+            )
         for m in self.meshes:
             v, f = m.triangles()
             parts.append(trimesh.Trimesh(v, f, process=False))
@@ -701,6 +846,7 @@ _FIELDS = {
     Box: ("center", "size", "rpy", "name"),
     Sphere: ("center", "radius", "name"),
     Cylinder: ("center", "radius", "height", "rpy", "name"),
+    Capsule: ("center", "radius", "length", "rpy", "name"),
     Mesh: ("path", "pose", "scale", "solid", "name"),
 }
 
@@ -786,11 +932,14 @@ def _scene_arrays(scene: Scene):
     boxes = np.zeros((len(scene.boxes), 15))
     for n, b in enumerate(scene.boxes):
         boxes[n] = [*b.center, *b.size, *b.rotation.ravel()]
-    spheres = np.array([[*s.center, s.radius] for s in scene.spheres], dtype=np.float64)
-    spheres = spheres.reshape(-1, 4)
-    cyl = np.zeros((len(scene.cylinders), 8))
-    for n, c in enumerate(scene.cylinders):
-        cyl[n] = [*c.center, *c.axis, c.radius, c.height]
+    balls = [[*s.center, s.radius] for s in scene.spheres]
+    cyls = [[*c.center, *c.axis, c.radius, c.height] for c in scene.cylinders]
+    for c in scene.capsules:  # the union of a cylinder and two end balls
+        balls += [[*e, c.radius] for e in c.ends()]
+        if c.length > 0:
+            cyls.append([*c.center, *c.axis, c.radius, c.length])
+    spheres = np.array(balls, dtype=np.float64).reshape(-1, 4)
+    cyl = np.array(cyls, dtype=np.float64).reshape(-1, 8)
     meshes = []
     for m in scene.meshes:
         v, f = m.triangles()

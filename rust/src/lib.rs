@@ -14,6 +14,7 @@
 // Geometry loops index several `[f64; D]` arrays by axis; iterators would obscure them.
 #![allow(clippy::needless_range_loop)]
 
+pub mod arm;
 pub mod clearance;
 pub mod edt;
 pub mod error;

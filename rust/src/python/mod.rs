@@ -14,6 +14,8 @@ use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use rayon::prelude::*;
 
+mod arm;
+
 use crate::clearance::{point_clearance, segment_clearance};
 use crate::error::Error;
 use crate::grid::Grid;
@@ -841,6 +843,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("MAX_CELLS", crate::grid::MAX_CELLS)?;
     m.add_class::<CoreGrid>()?;
+    m.add_class::<arm::CoreWorld>()?;
+    m.add_class::<arm::CoreRobot>()?;
+    m.add_class::<arm::CoreEnv>()?;
     m.add_function(wrap_pyfunction!(edt, m)?)?;
     m.add_function(wrap_pyfunction!(num_threads, m)?)?;
     m.add_function(wrap_pyfunction!(hevc_default_weights, m)?)?;

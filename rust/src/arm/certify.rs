@@ -1,0 +1,387 @@
+//! Certified joint-space segments: every configuration of
+//! `q(t) = q_a + t (q_b - q_a)`, `t ∈ [0, 1]`, keeps the margins.
+//!
+//! Motion bound. Coordinate `i` moves a point p of link `l` at
+//! `|∂p/∂q_i| = a_li <= ρ_li` per unit (the distance from p to the joint's
+//! axis for a revolute joint, 1 for a prismatic one), where `ρ_li` bounds the
+//! distance from the joint's origin to any point of the link over all
+//! configurations ([`RobotModel`]). Over `|t - s| <= τ` every point of the
+//! link moves at most
+//!
+//! - `L τ` with `L = Σ_i ρ_li |Δq_i|` (global), and
+//! - `A τ + B τ²/2` with `A = Σ_i a_li(s) |Δq_i|` measured at the sample
+//!   (`a_li(s)` <= the distance from the axis to the link's ball centre plus
+//!   the ball's radius) and `B = Σ_{i revolute} |Δq_i| Σ_{k deeper} ρ_lk |Δq_k|`
+//!   (the distance to joint i's axis changes only through deeper joints).
+//!
+//! A sample at which link `l` keeps a lower bound `Δ + m` (m >= 0) therefore
+//! certifies the link on `|t - s| <= τ_l`, the largest τ whose displacement
+//! bound is <= m; two samples certify the interval between them when, for
+//! every link and self pair, their radii add up to its length. Otherwise the
+//! interval is split. Self pairs use the global bound of the coordinates
+//! that move exactly one of the two links (common joints move both rigidly).
+//! Lower bounds come from [`Env::link_world`] / [`Env::pair_bound`], exact
+//! on the geometry within `band` of the margin, so the certificate is as
+//! sharp as the geometry allows: it fails only when a sample violates the
+//! margin, or when an interval shorter than `min_step` cannot be certified.
+
+use crate::arm::check::{Env, Margins, Scratch};
+use crate::arm::model::RobotModel;
+use crate::error::{invalid, Result};
+
+/// Options of [`certify_segment`].
+#[derive(Clone, Copy, Debug)]
+pub struct CertifyOptions {
+    /// Smallest interval (in `max_i |Δq_i|`, rad or m) that may be split
+    /// before the segment is declared uncertifiable.
+    pub min_step: f64,
+    /// Cap on configurations evaluated.
+    pub max_evaluations: usize,
+    /// Exact geometry is measured when the cheap bounds are within `band`
+    /// (m) of the margin.
+    pub band: f64,
+}
+
+impl Default for CertifyOptions {
+    fn default() -> Self {
+        Self {
+            min_step: 1e-4,
+            max_evaluations: 20_000,
+            band: 0.02,
+        }
+    }
+}
+
+/// Why a segment is not certified.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Failure {
+    /// An end lies outside the position limits.
+    Limits,
+    /// A sample's link is closer than Δ to a world source (exact).
+    Collision {
+        /// Link index.
+        link: usize,
+        /// Obstacle index or `GRID`.
+        source: usize,
+    },
+    /// A sample's self pair is closer than the self margin (exact).
+    SelfCollision {
+        /// First link.
+        a: usize,
+        /// Second link.
+        b: usize,
+    },
+    /// An interval shorter than `min_step` could not be certified.
+    MinStep,
+    /// `max_evaluations` configurations were not enough.
+    MaxEvaluations,
+}
+
+/// Outcome of [`certify_segment`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Certificate {
+    /// None when the whole segment is certified.
+    pub failure: Option<Failure>,
+    /// Configurations evaluated.
+    pub evaluations: usize,
+    /// Parameter of the violating sample or of the uncertified interval.
+    pub t: f64,
+}
+
+impl Certificate {
+    /// True when the whole segment is certified.
+    pub fn safe(&self) -> bool {
+        self.failure.is_none()
+    }
+}
+
+/// Per-segment constants of the motion bounds.
+struct Rates {
+    /// |Δq_i|.
+    dq: Vec<f64>,
+    /// Global bound L per link.
+    global: Vec<f64>,
+    /// Second-order term B per link.
+    curv: Vec<f64>,
+    /// Global bound per self pair.
+    pair: Vec<f64>,
+}
+
+fn rates(r: &RobotModel, qa: &[f64], qb: &[f64]) -> Rates {
+    let nq = r.nq();
+    let dq: Vec<f64> = (0..nq).map(|i| (qb[i] - qa[i]).abs()).collect();
+    let mut global = Vec::with_capacity(r.links.len());
+    let mut curv = Vec::with_capacity(r.links.len());
+    for (l, link) in r.links.iter().enumerate() {
+        let chain = r.kin.supports(link.joint);
+        let mut g = 0.0;
+        let mut b = 0.0;
+        let mut rev_before = 0.0; // Σ |Δq_j| over revolute joints above
+        for &j in chain {
+            let i = r.kin.joints()[j].q_index;
+            let w = r.rho(l, i) * dq[i];
+            g += w;
+            b += w * rev_before;
+            if r.kin.is_revolute(j) {
+                rev_before += dq[i];
+            }
+        }
+        global.push(g);
+        curv.push(b);
+    }
+    let pair = r
+        .self_pairs
+        .iter()
+        .map(|&(a, b)| {
+            (0..nq)
+                .filter(|&i| r.moves(a, i) != r.moves(b, i))
+                .map(|i| (r.rho(a, i) + r.rho(b, i)) * dq[i])
+                .sum()
+        })
+        .collect();
+    Rates {
+        dq,
+        global,
+        curv,
+        pair,
+    }
+}
+
+/// Largest τ with `min(L τ, A τ + B τ²/2) <= m`.
+#[inline]
+fn radius(m: f64, a: f64, b: f64, l: f64) -> f64 {
+    if m <= 0.0 {
+        return 0.0;
+    }
+    let t_global = if l > 0.0 { m / l } else { f64::INFINITY };
+    let t_local = if b > 0.0 {
+        (-a + (a * a + 2.0 * b * m).sqrt()) / b
+    } else if a > 0.0 {
+        m / a
+    } else {
+        f64::INFINITY
+    };
+    t_global.max(t_local)
+}
+
+/// Certified radii at one sample; `Err` is the failure at that sample.
+fn evaluate(
+    env: &Env,
+    qa: &[f64],
+    qb: &[f64],
+    t: f64,
+    m: &Margins,
+    rt: &Rates,
+    band: f64,
+    s: &mut Scratch,
+    q: &mut [f64],
+    out: &mut [f64],
+) -> std::result::Result<(), Failure> {
+    for i in 0..q.len() {
+        q[i] = qa[i] + t * (qb[i] - qa[i]);
+    }
+    env.forward(q, s);
+    let r = &env.robot;
+    let kin = &r.kin;
+    for (l, link) in r.links.iter().enumerate() {
+        // local rate A at this sample
+        let jp = s.poses[link.joint];
+        let c = jp.transform_point(link.ball.0);
+        let mut a = 0.0;
+        for &j in kin.supports(link.joint) {
+            let i = kin.joints()[j].q_index;
+            if rt.dq[i] == 0.0 {
+                continue;
+            }
+            let ai = if kin.is_revolute(j) {
+                let (u, o) = kin.world_axis(j, &s.poses[j]);
+                let v = c - o;
+                let off = (v - u * u.dot(v)).length() + link.ball.1;
+                off.min(r.rho(l, i))
+            } else {
+                1.0
+            };
+            a += ai * rt.dq[i];
+        }
+        // a margin beyond what certifies the whole segment is of no use
+        let need = rt.global[l].min(a + 0.5 * rt.curv[l]);
+        if need == 0.0 {
+            // the link does not move on this segment: the end checks decide it
+            let b = env.link_world(l, s, m.world, m.world);
+            if b.value < m.world {
+                return Err(Failure::Collision {
+                    link: l,
+                    source: b.source,
+                });
+            }
+            out[l] = f64::INFINITY;
+            continue;
+        }
+        let b = env.link_world(l, s, m.world + need, m.world + band);
+        if b.value < m.world {
+            return Err(Failure::Collision {
+                link: l,
+                source: b.source,
+            });
+        }
+        out[l] = radius(b.value - m.world, a, rt.curv[l], rt.global[l]);
+    }
+    let nl = r.links.len();
+    for k in 0..r.self_pairs.len() {
+        let d = env.pair_bound(k, s, m.self_ + rt.pair[k], m.self_ + band);
+        if d < m.self_ {
+            let (a, b) = r.self_pairs[k];
+            return Err(Failure::SelfCollision { a, b });
+        }
+        out[nl + k] = if rt.pair[k] == 0.0 {
+            f64::INFINITY
+        } else {
+            radius(d - m.self_, 0.0, 0.0, rt.pair[k])
+        };
+    }
+    Ok(())
+}
+
+/// Certifies the straight segment `qa → qb` (see the module docs).
+pub fn certify_segment(
+    env: &Env,
+    qa: &[f64],
+    qb: &[f64],
+    m: &Margins,
+    opts: &CertifyOptions,
+    s: &mut Scratch,
+) -> Result<Certificate> {
+    let r = &env.robot;
+    let nq = r.nq();
+    if qa.len() != nq || qb.len() != nq {
+        return Err(invalid(format!(
+            "q_a and q_b must have {nq} entries, got {} and {}",
+            qa.len(),
+            qb.len()
+        )));
+    }
+    if qa.iter().chain(qb).any(|x| !x.is_finite()) {
+        return Err(invalid("q_a and q_b must be finite"));
+    }
+    if !(opts.min_step.is_finite() && opts.min_step > 0.0 && opts.band >= 0.0) {
+        return Err(invalid(format!(
+            "min_step must be > 0 and band >= 0, got {} and {}",
+            opts.min_step, opts.band
+        )));
+    }
+    // the box of limits is convex: both ends inside => the whole segment
+    if !r.within_limits(qa) || !r.within_limits(qb) {
+        return Ok(Certificate {
+            failure: Some(Failure::Limits),
+            evaluations: 0,
+            t: 0.0,
+        });
+    }
+    let rt = rates(r, qa, qb);
+    if rt.global.iter().chain(&rt.pair).any(|x| !x.is_finite()) {
+        return Err(invalid(
+            "certified segments need bounded prismatic joints (a limit is infinite)",
+        ));
+    }
+    let span = rt.dq.iter().cloned().fold(0.0, f64::max);
+    let n_items = r.links.len() + r.self_pairs.len();
+    let mut q = vec![0.0; nq];
+    let mut arena: Vec<f64> = Vec::with_capacity(n_items * 16);
+    let mut ts: Vec<f64> = Vec::with_capacity(16);
+    let mut evals = 0usize;
+    let mut eval_at =
+        |t: f64, arena: &mut Vec<f64>, ts: &mut Vec<f64>| -> std::result::Result<usize, Failure> {
+            let k = ts.len();
+            ts.push(t);
+            arena.resize((k + 1) * n_items, 0.0);
+            evaluate(
+                env,
+                qa,
+                qb,
+                t,
+                m,
+                &rt,
+                opts.band,
+                s,
+                &mut q,
+                &mut arena[k * n_items..],
+            )
+            .map(|_| k)
+        };
+    let fail = |f: Failure, evaluations: usize, t: f64| {
+        Ok(Certificate {
+            failure: Some(f),
+            evaluations,
+            t,
+        })
+    };
+    let k0 = match eval_at(0.0, &mut arena, &mut ts) {
+        Ok(k) => k,
+        Err(f) => return fail(f, 1, 0.0),
+    };
+    evals += 1;
+    if span == 0.0 {
+        return Ok(Certificate {
+            failure: None,
+            evaluations: evals,
+            t: 0.0,
+        });
+    }
+    let k1 = match eval_at(1.0, &mut arena, &mut ts) {
+        Ok(k) => k,
+        Err(f) => return fail(f, 2, 1.0),
+    };
+    evals += 1;
+    let t_min = opts.min_step / span;
+    // depth-first over intervals, left to right
+    let mut stack: Vec<(usize, usize)> = vec![(k0, k1)];
+    while let Some((i0, i1)) = stack.pop() {
+        let (t0, t1) = (ts[i0], ts[i1]);
+        let gap = t1 - t0;
+        let r0 = &arena[i0 * n_items..(i0 + 1) * n_items];
+        let r1 = &arena[i1 * n_items..(i1 + 1) * n_items];
+        let mut need = f64::INFINITY;
+        let mut ok = true;
+        for (a, b) in r0.iter().zip(r1) {
+            let s_ = a + b;
+            if s_ < gap {
+                ok = false;
+                need = need.min(s_);
+            }
+        }
+        if ok {
+            continue;
+        }
+        if gap <= t_min {
+            return fail(Failure::MinStep, evals, t0);
+        }
+        if evals >= opts.max_evaluations {
+            return fail(Failure::MaxEvaluations, evals, t0);
+        }
+        // split where the left radius ends when that is informative, else the middle
+        let left = r0
+            .iter()
+            .zip(r1)
+            .filter(|(a, b)| *a + *b < gap)
+            .map(|(a, _)| *a)
+            .fold(f64::INFINITY, f64::min);
+        let _ = need;
+        let tm = if left > 0.05 * gap && left < 0.95 * gap {
+            t0 + left
+        } else {
+            0.5 * (t0 + t1)
+        };
+        let km = match eval_at(tm, &mut arena, &mut ts) {
+            Ok(k) => k,
+            Err(f) => return fail(f, evals + 1, tm),
+        };
+        evals += 1;
+        stack.push((km, i1));
+        stack.push((i0, km));
+    }
+    Ok(Certificate {
+        failure: None,
+        evaluations: evals,
+        t: 0.0,
+    })
+}
