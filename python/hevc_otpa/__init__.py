@@ -32,6 +32,8 @@ _LAZY = {
     "Cylinder": ("scene", "Cylinder"),
     "Capsule": ("scene", "Capsule"),
     "World": ("world", "World"),
+    "load_moveit_request": ("moveit", "load_moveit_request"),
+    "MotionPlanRequest": ("moveit", "MotionPlanRequest"),
     "Mesh": ("scene", "Mesh"),
     "workspace_to_joint_path": ("jointpath", "workspace_to_joint_path"),
     "JointPath": ("jointpath", "JointPath"),

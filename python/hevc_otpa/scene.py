@@ -485,6 +485,33 @@ class Mesh:
     def _raw(self):
         return self._data  # type: ignore[attr-defined]
 
+    @classmethod
+    def from_arrays(
+        cls, vertices: Any, triangles: Any, *, pose: Any = None, name: str | None = None
+    ) -> Mesh:
+        """A mesh from (V, 3) vertices (m) and (F, 3) triangles: written once
+        as a binary STL into the cache folder (named by its content), so the
+        scene can still be saved and reloaded."""
+        import trimesh
+
+        from .collision import cache_dir
+
+        V = np.asarray(vertices, dtype=np.float64)
+        F = np.asarray(triangles, dtype=np.int64)
+        if V.ndim != 2 or V.shape[1] != 3 or F.ndim != 2 or F.shape[1] != 3 or len(F) == 0:
+            raise InvalidInputError("Mesh.from_arrays: vertices (V, 3) and triangles (F, 3) expected")
+        if not np.all(np.isfinite(V)) or F.min() < 0 or F.max() >= len(V):
+            raise InvalidInputError("Mesh.from_arrays: non-finite vertices or bad triangle indices")
+        data = trimesh.Trimesh(V, F, process=False).export(file_type="stl")
+        folder = (cache_dir() or Path.cwd() / ".hevc_otpa_cache") / "meshes"
+        folder.mkdir(parents=True, exist_ok=True)
+        path = folder / f"{hashlib.sha256(data).hexdigest()[:24]}.stl"
+        if not path.exists():
+            tmp = path.with_suffix(f".tmp{os.getpid()}")
+            tmp.write_bytes(data)
+            os.replace(tmp, path)
+        return cls(path=str(path), pose=np.eye(4) if pose is None else pose, name=name)
+
     @property
     def transform(self) -> np.ndarray:
         """4x4 homogeneous pose (without the scale)."""
@@ -626,6 +653,14 @@ class Scene:
             key = content_hash(*parts)
             _set(self, "_content_key", key)
         return key
+
+    @classmethod
+    def from_moveit(cls, data: Any) -> Scene:
+        """A scene from a ``moveit_msgs/PlanningScene`` YAML file or dict
+        (see :mod:`hevc_otpa.moveit`)."""
+        from .moveit import scene_from_moveit
+
+        return scene_from_moveit(data)
 
     def world(self):
         """The exact :class:`~hevc_otpa.world.World` of this scene (cached on
