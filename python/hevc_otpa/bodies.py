@@ -82,6 +82,7 @@ def core_robot(robot: Robot) -> Any:
     """Build the ``_core.CoreRobot`` of ``robot`` (its links in the order of
     ``robot.collision_spheres.link_names``)."""
     from .collision import _link_pairs, _links_of
+    from .world import _components
 
     model = robot.model
     nj = model.njoints
@@ -102,7 +103,15 @@ def core_robot(robot: Robot) -> Any:
         shapes = []
         for go in gos.get(fid, []):
             kind, params, V, F = geometry_spec(go.geometry, f"link {name!r} geometry {go.name!r}")
-            shapes.append((kind, params, np.ascontiguousarray(go.placement.homogeneous), V, F))
+            M = np.ascontiguousarray(go.placement.homogeneous)
+            if kind != "mesh":
+                shapes.append((kind, params, M, V, F))
+                continue
+            # one shape per connected component: closed ones are solids
+            for part, Vc, Fc in _components(V, F, None):
+                shapes.append(
+                    (part, [], M, np.ascontiguousarray(Vc), np.ascontiguousarray(Fc, dtype=np.int64))
+                )
         mask = sm.link == k
         spheres = np.ascontiguousarray(np.column_stack([sm.centres_joint[mask], sm.radii[mask]]))
         links.append((str(name), joint, shapes, spheres.reshape(-1, 4)))

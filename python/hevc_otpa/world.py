@@ -210,13 +210,50 @@ def _components(v: np.ndarray, f: np.ndarray, solid: bool | None):
             out.append(("surface", vc, fc))
             continue
         if not oriented[c]:
-            import trimesh
-
-            m = trimesh.Trimesh(vc, fc, process=False)
-            trimesh.repair.fix_winding(m)
-            vc, fc = np.asarray(m.vertices), np.asarray(m.faces)
+            fc = _orient(fc)
+            if fc is None:  # not orientable (e.g. a Klein bottle): a surface
+                out.append(("surface", vc, inv.reshape(-1, 3)))
+                continue
         out.append(("solid_mesh", vc, fc))
     return out
+
+
+def _orient(faces: np.ndarray) -> np.ndarray | None:
+    """Faces of one closed component flipped to a consistent orientation
+    (breadth-first over shared edges); None if that is impossible."""
+    from collections import deque
+
+    F = faces.copy()
+    edges: dict[tuple[int, int], list[int]] = {}
+    for i, t in enumerate(F):
+        for k in range(3):
+            a, b = int(t[k]), int(t[(k + 1) % 3])
+            edges.setdefault((min(a, b), max(a, b)), []).append(i)
+    done = np.zeros(len(F), dtype=bool)
+    for seed in range(len(F)):
+        if done[seed]:
+            continue
+        done[seed] = True
+        todo = deque([seed])
+        while todo:
+            i = todo.popleft()
+            for k in range(3):
+                a, b = int(F[i][k]), int(F[i][(k + 1) % 3])
+                for j in edges[(min(a, b), max(a, b))]:
+                    if j == i:
+                        continue
+                    t = F[j]
+                    # consistent neighbours use the shared edge as (b, a)
+                    same = any(int(t[m]) == a and int(t[(m + 1) % 3]) == b for m in range(3))
+                    if done[j]:
+                        if same:
+                            return None
+                        continue
+                    if same:
+                        F[j] = t[::-1]
+                    done[j] = True
+                    todo.append(j)
+    return F
 
 
 def _scene_obstacles(scene: Scene) -> tuple[list[tuple], list[str]]:

@@ -123,6 +123,33 @@ fn closed_oriented(triangles: &[[u32; 3]]) -> bool {
         .all(|&(a, b)| directed.binary_search(&(b, a)).is_ok())
 }
 
+/// Number of connected components of the triangles (through shared vertices).
+fn components(n_vertices: usize, triangles: &[[u32; 3]]) -> usize {
+    let mut parent: Vec<usize> = (0..n_vertices).collect();
+    fn find(p: &mut [usize], mut x: usize) -> usize {
+        while p[x] != x {
+            p[x] = p[p[x]];
+            x = p[x];
+        }
+        x
+    }
+    for t in triangles {
+        for k in 1..3 {
+            let (a, b) = (find(&mut parent, t[0] as usize), find(&mut parent, t[k] as usize));
+            if a != b {
+                parent[a] = b;
+            }
+        }
+    }
+    let mut used = vec![false; n_vertices];
+    for t in triangles {
+        for &v in t {
+            used[v as usize] = true;
+        }
+    }
+    (0..n_vertices).filter(|&v| used[v] && find(&mut parent, v) == v).count()
+}
+
 fn signed_volume(vertices: &[Vector], triangles: &[[u32; 3]]) -> f64 {
     triangles
         .iter()
@@ -216,6 +243,15 @@ impl Geometry {
                     ));
                 }
                 let solid = closed && *want != Some(false);
+                if solid && components(vertices.len(), &tris) > 1 {
+                    // parry's inside test (pseudo-normals of the nearest
+                    // feature) is only sound for a single closed surface
+                    return Err(invalid(
+                        "a solid mesh must be one connected component: pass each component \
+                         as its own mesh (overlapping closed shells would report points \
+                         inside one shell as outside)",
+                    ));
+                }
                 if solid && signed_volume(vertices, &tris) < 0.0 {
                     // inward-facing: flip so that the pseudo-normals point out
                     for t in &mut tris {
