@@ -25,6 +25,37 @@ ORIGIN = (-1.2, -1.2, -0.3)
 SHAPE = (120, 120, 90)  # 2.4 x 2.4 x 1.8 m
 
 
+class S:
+    """The sphere checker (:mod:`hevc_otpa.collision`) behind the pre-core
+    ``Robot`` API: these tests pin down the sphere model the core uses as its
+    fast conservative bound."""
+
+    def __init__(self, robot: ho.Robot) -> None:
+        self.r = robot
+        self.chk = robot._collision()
+
+    def clearance(self, q, grid, **kw):
+        return self.chk.clearance(self.r.data, np.asarray(q, dtype=float), grid, **kw)
+
+    def self_clearance(self, q, **kw):
+        return self.chk.self_clearance(self.r.data, np.asarray(q, dtype=float), **kw)
+
+    def is_safe(self, q, grid, clearance=0.0):
+        q = np.asarray(q, dtype=float)
+        if not self.r.within_limits(q) or self.self_clearance(q) < 0.0:
+            return False
+        return grid is None or self.clearance(q, grid, gradient=False) >= clearance
+
+    def certify_segment(self, qa, qb, grid, delta=0.0, **kw):
+        qa, qb = (np.asarray(x, dtype=float) for x in (qa, qb))
+        return self.chk.certify_segment(
+            self.r.data, qa, qb, grid, float(delta), lower=self.r.lower, upper=self.r.upper, **kw
+        )
+
+    def segment_is_safe(self, qa, qb, grid, delta=0.0, **kw):
+        return self.certify_segment(qa, qb, grid, delta, **kw).safe
+
+
 def _grid_with_boxes(boxes) -> ho.OccupancyGrid:
     occ = np.zeros(SHAPE, dtype=bool)
     o = np.asarray(ORIGIN)
@@ -188,13 +219,13 @@ def test_clearance_is_exact_min(panda, grid):
     rng = np.random.default_rng(3)
     for _ in range(60):
         q = panda.random_configuration(rng)
-        v, g = panda.clearance(q, grid)
+        v, g = S(panda).clearance(q, grid)
         assert v == pytest.approx(_independent_clearance(panda, q, grid), abs=1e-12)
-        assert panda.clearance(q, grid, gradient=False) == v
-        vals = panda.clearance(q, grid, return_all=True, gradient=False)
+        assert S(panda).clearance(q, grid, gradient=False) == v
+        vals = S(panda).clearance(q, grid, return_all=True, gradient=False)
         assert vals.min() == pytest.approx(v, abs=1e-12)
         # a cap gives a lower bound
-        assert panda.clearance(q, grid, gradient=False, cap=0.05) <= v + 1e-12
+        assert S(panda).clearance(q, grid, gradient=False, cap=0.05) <= v + 1e-12
 
 
 def test_edt_bounds_bracket_exact_distance(grid):
@@ -211,8 +242,8 @@ def test_clearance_gradient_matches_finite_differences(panda, grid):
     eps = 1e-6
     while checked < 12:
         q = panda.random_configuration(rng)
-        vals, G = panda.clearance(q, grid, return_all=True)
-        v, g = panda.clearance(q, grid)
+        vals, G = S(panda).clearance(q, grid, return_all=True)
+        v, g = S(panda).clearance(q, grid)
         if v <= 0.01:
             continue
         srt = np.sort(vals)
@@ -224,12 +255,12 @@ def test_clearance_gradient_matches_finite_differences(panda, grid):
             e = np.zeros(panda.nq)
             e[j] = eps
             fd[j] = (
-                panda.clearance(q + e, grid, gradient=False)
-                - panda.clearance(q - e, grid, gradient=False)
+                S(panda).clearance(q + e, grid, gradient=False)
+                - S(panda).clearance(q - e, grid, gradient=False)
             ) / (2 * eps)
             fd_all[:, j] = (
-                panda.clearance(q + e, grid, return_all=True, gradient=False)
-                - panda.clearance(q - e, grid, return_all=True, gradient=False)
+                S(panda).clearance(q + e, grid, return_all=True, gradient=False)
+                - S(panda).clearance(q - e, grid, return_all=True, gradient=False)
             ) / (2 * eps)
         np.testing.assert_allclose(g, fd, atol=1e-5)
         ok = vals > 0.01  # D differentiable away from the obstacles
@@ -239,15 +270,15 @@ def test_clearance_gradient_matches_finite_differences(panda, grid):
 
 def test_is_safe(panda, grid):
     q = panda.ready.copy()
-    v = panda.clearance(q, grid, gradient=False)
+    v = S(panda).clearance(q, grid, gradient=False)
     assert v > 0.05
-    assert panda.is_safe(q, grid, 0.0)
-    assert panda.is_safe(q, grid, v - 1e-6)
-    assert not panda.is_safe(q, grid, v + 1e-6)
+    assert S(panda).is_safe(q, grid, 0.0)
+    assert S(panda).is_safe(q, grid, v - 1e-6)
+    assert not S(panda).is_safe(q, grid, v + 1e-6)
     q_out = q.copy()
     q_out[3] = panda.upper[3] + 0.01
-    assert not panda.is_safe(q_out, grid, 0.0)
-    assert panda.is_safe(q, None)
+    assert not S(panda).is_safe(q_out, grid, 0.0)
+    assert S(panda).is_safe(q, None)
 
 
 # --------------------------------------------------------------------------
@@ -270,7 +301,7 @@ def _coal_self_collision(robot, q, data, gd, pairs_links) -> bool:
 @pytest.mark.parametrize("which", ["panda", "ur5"])
 def test_self_collision_ready_free_and_sound(which, panda, ur5):
     robot = panda if which == "panda" else ur5
-    assert robot.self_clearance(robot.ready) > 0.0
+    assert S(robot).self_clearance(robot.ready) > 0.0
     chk = robot._collision()
     names = robot.collision_spheres.link_names
     pairs = {frozenset((names[a], names[b])) for a, b in chk.link_pairs}
@@ -284,7 +315,7 @@ def test_self_collision_ready_free_and_sound(which, panda, ur5):
         q = robot.random_configuration(rng)
         if _coal_self_collision(robot, q, data, gd, pairs):
             hits += 1
-            assert robot.self_clearance(q) < 0.0  # the spheres contain the meshes
+            assert S(robot).self_clearance(q) < 0.0  # the spheres contain the meshes
     assert hits > 0
 
 
@@ -297,10 +328,10 @@ def test_folded_arm_is_flagged(panda, grid):
     pairs = {frozenset((names[a], names[b])) for a, b in chk.link_pairs}
     gd = pin.GeometryData(panda.collision_model)
     assert _coal_self_collision(panda, q, panda.model.createData(), gd, pairs)
-    assert panda.self_clearance(q) < 0
-    assert not panda.is_safe(q, grid, 0.0)
-    assert not panda.segment_is_safe(panda.ready, q, None)
-    cert = panda.certify_segment(panda.ready, q, None)
+    assert S(panda).self_clearance(q) < 0
+    assert not S(panda).is_safe(q, grid, 0.0)
+    assert not S(panda).segment_is_safe(panda.ready, q, None)
+    cert = S(panda).certify_segment(panda.ready, q, None)
     assert cert.reason == "self-collision"
 
 
@@ -318,7 +349,7 @@ def _segment_violation(robot, qa, qb, grid, delta, n=2000) -> float:
         q = qa + t * (qb - qa)
         c, r, _ = robot.link_spheres(q)
         m = np.min(grid.clearance(c[moving]) - r[moving] - delta) if grid is not None else 0.0
-        s = robot.self_clearance(q)
+        s = S(robot).self_clearance(q)
         worst = min(worst, m, s)
     return worst
 
@@ -332,9 +363,9 @@ def test_certified_segments_are_safe_at_fine_sampling(panda, grid):
         tries += 1
         qa = panda.random_configuration(rng)
         qb = np.clip(qa + rng.uniform(-0.8, 0.8, panda.nq), panda.lower, panda.upper)
-        if not (panda.is_safe(qa, grid, delta) and panda.is_safe(qb, grid, delta)):
+        if not (S(panda).is_safe(qa, grid, delta) and S(panda).is_safe(qb, grid, delta)):
             continue
-        cert = panda.certify_segment(qa, qb, grid, delta)
+        cert = S(panda).certify_segment(qa, qb, grid, delta)
         if not cert.safe:
             rejected += 1
             continue
@@ -352,26 +383,26 @@ def test_segment_through_obstacle_is_rejected(panda):
     qa[0] -= 0.9
     qb[0] += 0.9
     delta = 0.01
-    assert panda.is_safe(qa, g, delta) and panda.is_safe(qb, g, delta)
-    assert not panda.is_safe(q_mid, g, 0.0)
-    cert = panda.certify_segment(qa, qb, g, delta)
+    assert S(panda).is_safe(qa, g, delta) and S(panda).is_safe(qb, g, delta)
+    assert not S(panda).is_safe(q_mid, g, 0.0)
+    cert = S(panda).certify_segment(qa, qb, g, delta)
     assert not cert.safe and cert.reason == "collision"
     assert 0.0 < cert.t < 1.0
-    assert not panda.segment_is_safe(qa, qb, g, delta)
+    assert not S(panda).segment_is_safe(qa, qb, g, delta)
     # the same motion without the obstacle is certified
     empty = _grid_with_boxes([])
-    assert panda.segment_is_safe(qa, qb, empty, delta)
+    assert S(panda).segment_is_safe(qa, qb, empty, delta)
 
 
 def test_segment_limits_and_trivial(panda, grid):
     q = panda.ready.copy()
-    assert panda.segment_is_safe(q, q, grid, 0.02)
+    assert S(panda).segment_is_safe(q, q, grid, 0.02)
     bad = q.copy()
     bad[1] = panda.upper[1] + 0.1
-    cert = panda.certify_segment(q, bad, grid, 0.02)
+    cert = S(panda).certify_segment(q, bad, grid, 0.02)
     assert not cert.safe and cert.reason == "limits"
     with pytest.raises(ValueError):
-        panda.segment_is_safe(q, q, grid, -0.1)
+        S(panda).segment_is_safe(q, q, grid, -0.1)
 
 
 def test_tight_segment_never_falsely_certified(panda):
@@ -387,9 +418,9 @@ def test_tight_segment_never_falsely_certified(panda):
     qb[0] += 0.4
     outcomes = []
     for delta in np.linspace(0.026, 0.036, 6):
-        assert panda.is_safe(qa, g, delta) and panda.is_safe(qb, g, delta)
+        assert S(panda).is_safe(qa, g, delta) and S(panda).is_safe(qb, g, delta)
         worst = _segment_violation(panda, qa, qb, g, delta, n=2000)
-        safe = panda.segment_is_safe(qa, qb, g, delta)
+        safe = S(panda).segment_is_safe(qa, qb, g, delta)
         if safe:
             assert worst >= 0.0, (delta, worst)
         outcomes.append((safe, worst))

@@ -225,12 +225,12 @@ def test_bad_world_input_is_rejected():
     with pytest.raises(ValueError, match="unknown geometry kind"):
         _core.CoreWorld([("o", "cone", [1.0, 1.0], np.eye(4), None, None)])
     with pytest.raises(ValueError, match="indexes past"):
-        _core.CoreWorld(
-            [("m", "mesh", [], np.eye(4), np.zeros((3, 3)), np.array([[0, 1, 5]]))]
-        )
+        _core.CoreWorld([("m", "mesh", [], np.eye(4), np.zeros((3, 3)), np.array([[0, 1, 5]]))])
     w = ho.Scene(spheres=[ho.Sphere(center=(0, 0, 0), radius=0.1)]).world()
     with pytest.raises(ValueError, match="finite"):
         w.distance([[np.nan, 0, 0]])
     with pytest.raises(ValueError, match="names no object"):
-        ho.Scene(boxes=[ho.Box(center=(0, 0, 0), size=(1, 1, 1), name="a")],
-                 allowed_contacts=[("panda_link0", "b")])
+        ho.Scene(
+            boxes=[ho.Box(center=(0, 0, 0), size=(1, 1, 1), name="a")],
+            allowed_contacts=[("panda_link0", "b")],
+        )

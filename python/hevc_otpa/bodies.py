@@ -40,9 +40,9 @@ def _joint(jmodel: Any) -> tuple[str, tuple[float, float, float]]:
     if short in ("JointModelPX", "JointModelPY", "JointModelPZ"):
         return "prismatic", _AXES[short[-1]]
     if short == "JointModelRevoluteUnaligned":
-        return "revolute", tuple(float(x) for x in np.asarray(jmodel.axis))
+        return "revolute", tuple(float(x) for x in np.asarray(jmodel.extract().axis))
     if short == "JointModelPrismaticUnaligned":
-        return "prismatic", tuple(float(x) for x in np.asarray(jmodel.axis))
+        return "prismatic", tuple(float(x) for x in np.asarray(jmodel.extract().axis))
     raise InvalidInputError(
         f"joint model {short} is not supported by the collision core "
         "(revolute and prismatic joints only)"
@@ -110,7 +110,13 @@ def core_robot(robot: Robot) -> Any:
             # one shape per connected component: closed ones are solids
             for part, Vc, Fc in _components(V, F, None):
                 shapes.append(
-                    (part, [], M, np.ascontiguousarray(Vc), np.ascontiguousarray(Fc, dtype=np.int64))
+                    (
+                        part,
+                        [],
+                        M,
+                        np.ascontiguousarray(Vc),
+                        np.ascontiguousarray(Fc, dtype=np.int64),
+                    )
                 )
         mask = sm.link == k
         spheres = np.ascontiguousarray(np.column_stack([sm.centres_joint[mask], sm.radii[mask]]))

@@ -91,8 +91,9 @@ def problem(scenario: str, index: int) -> Problem:
     if index not in _index(scenario):
         raise InvalidInputError(f"{scenario} has no problem {index}")
     m = _members()
-    scene = yaml.safe_load(m[f"problems/{scenario}/scene{index:04d}.yaml"])
-    req = yaml.safe_load(m[f"problems/{scenario}/request{index:04d}.yaml"])
+    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # the C parser: 10x faster
+    scene = yaml.load(m[f"problems/{scenario}/scene{index:04d}.yaml"], Loader=loader)  # noqa: S506
+    req = yaml.load(m[f"problems/{scenario}/request{index:04d}.yaml"], Loader=loader)  # noqa: S506
     return Problem(scenario, index, scene_from_moveit(scene), load_moveit_request(req))
 
 

@@ -127,13 +127,17 @@ def scene_from_moveit(data: Any, *, base_dir: Any = None) -> Any:
             raise InvalidInputError(f"world.collision_objects[{n}] must be a mapping")
         oid = str(o.get("id") or f"object{n}")
         where = f"collision object {oid!r}"
-        frame = (o.get("header") or {}).get("frame_id", "") if isinstance(o.get("header"), Mapping) else ""
+        frame = (
+            (o.get("header") or {}).get("frame_id", "")
+            if isinstance(o.get("header"), Mapping)
+            else ""
+        )
         if frame not in _WORLD_FRAMES:
             raise InvalidInputError(
                 f"{where}: frame_id {frame!r} is not the robot base frame (only base-frame "
                 "objects are supported)"
             )
-        op = (o.get("operation", 0) if not isinstance(o.get("operation"), Mapping) else 0)
+        op = o.get("operation", 0) if not isinstance(o.get("operation"), Mapping) else 0
         if op not in (0, "ADD", "add"):
             continue  # REMOVE / APPEND / MOVE carry no new geometry here
         base = _pose(o.get("pose"), where) if "pose" in o else np.eye(4)
@@ -239,7 +243,7 @@ class MotionPlanRequest:
 def load_moveit_request(data: Any) -> MotionPlanRequest:
     """Read a ``MotionPlanRequest`` (path or dict) with a joint-space goal."""
     d = _load(data, "motion plan request")
-    js = ((d.get("start_state") or {}).get("joint_state") or {})
+    js = (d.get("start_state") or {}).get("joint_state") or {}
     names, pos = js.get("name") or [], js.get("position") or []
     if len(names) != len(pos):
         raise InvalidInputError("start_state.joint_state: name and position differ in length")

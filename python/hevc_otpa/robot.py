@@ -467,15 +467,27 @@ class Robot:
     # ------------------------------------------------------------------
 
     @classmethod
-    def panda(cls, *, load_geometry: bool = True) -> Robot:
+    def panda(cls, *, fingers: float | None = None, load_geometry: bool = True) -> Robot:
         """Franka Emika Panda from ``example-robot-data``, fingers locked.
 
         7 revolute joints; end effector ``panda_hand_tcp`` (between the
         fingertips); ready pose ``[0, -π/4, 0, -3π/4, 0, π/2, π/4]`` from
         the SRDF. The two prismatic finger joints are removed with
-        ``pin.buildReducedModel`` at their SRDF default opening.
+        ``pin.buildReducedModel``, each at ``fingers`` metres from the hand's
+        centre plane (0 to 0.04; default: the SRDF's opening), so the gap
+        between the fingers is ``2 * fingers``.
         """
-        return cls.from_example_robot_data("panda", load_geometry=load_geometry)
+        locked = None
+        if fingers is not None:
+            f = float(fingers)
+            if not (math.isfinite(f) and 0.0 <= f <= 0.04):
+                raise InvalidInputError(
+                    f"fingers must be an opening per finger in [0, 0.04] m, got {fingers!r}"
+                )
+            locked = {name: f for name in _PANDA_FINGERS}
+        return cls.from_example_robot_data(
+            "panda", locked_joints=locked, load_geometry=load_geometry
+        )
 
     @classmethod
     def ur5(cls, *, load_geometry: bool = True) -> Robot:

@@ -5,10 +5,12 @@
 //! Rule: a configuration is accepted iff it is inside the limits, every link
 //! keeps a *lower bound* of at least Δ (`Margins::world`) from every world
 //! source it is not allowed to touch, and every self pair keeps a lower
-//! bound of at least `Margins::self_`. The lower bound is the exact distance
-//! of the link's geometry minus [`GAP_SLACK`] (1e-9 m) whenever the cheaper
-//! ball and sphere bounds fall short, so a configuration whose exact
-//! clearance is at least Δ + 1e-9 m is accepted and one below Δ never is.
+//! bound of at least `Margins::self_`. Every bound (ball, spheres, exact
+//! geometry) has [`GAP_SLACK`] (1e-9 m) subtracted, and the exact geometry's
+//! distance is taken whenever the cheaper ball and sphere bounds fall short,
+//! so a configuration whose exact clearance is at least Δ + 1e-9 m is
+//! accepted and one below Δ never is; overlapping shapes get the negative
+//! penetration depth.
 
 use std::sync::Arc;
 
@@ -123,7 +125,7 @@ impl Bound {
     fn sphere(source: usize, c: Vector, r: f64, n: &Nearest) -> Self {
         let away = (c - n.point).normalize_or_zero();
         Bound {
-            value: n.distance - r,
+            value: n.distance - r - GAP_SLACK,
             source,
             exact: false,
             body_point: c,
@@ -185,7 +187,7 @@ impl Env {
             }
             // 1. the link's ball (compare before subtracting the radius: the
             // rounding of (cap + r) - r must not turn "far" into "near")
-            let cap_b = best.value + br;
+            let cap_b = best.value + br + GAP_SLACK;
             let nb = self.world.source_nearest(i, bc, cap_b);
             if nb.distance >= cap_b {
                 continue;
@@ -198,7 +200,7 @@ impl Env {
                 let mut m = Bound::far(best.value);
                 for (c, r) in &link.spheres {
                     let c = jp.transform_point(*c);
-                    let cap_s = best.value + r;
+                    let cap_s = best.value + r + GAP_SLACK;
                     let n = self.world.source_nearest(i, c, cap_s);
                     if n.distance < cap_s && n.distance - r < m.value {
                         m = Bound::sphere(i, c, *r, &n);
@@ -234,17 +236,17 @@ impl Env {
                         source: i,
                         exact: true,
                         body_point: g.body_point,
-                        normal: (g.body_point - g.obstacle_point).normalize_or_zero(),
+                        normal: g.normal,
                         obstacle_point: g.obstacle_point,
                     };
                 }
-                if ex.value <= 0.0 {
-                    break;
+                if ex.value < 0.0 {
+                    break; // overlapping: no other shape can make it safe
                 }
             }
-            if ex.value <= 0.0 && complete {
-                // touching: keep the exact value with the deepest sphere's
-                // witnesses, which still point out of the obstacle
+            if !ex.normal.is_finite() && complete {
+                // overlap without a known depth: keep the exact value with the
+                // deepest sphere's witnesses, which still point out of the obstacle
                 ex.body_point = lb.body_point;
                 ex.normal = lb.normal;
                 ex.obstacle_point = lb.obstacle_point;
@@ -269,7 +271,8 @@ impl Env {
         let (pa, pb) = (s.poses[la.joint], s.poses[lb_.joint]);
         let d = (pa.transform_point(la.ball.0) - pb.transform_point(lb_.ball.0)).length()
             - la.ball.1
-            - lb_.ball.1;
+            - lb_.ball.1
+            - GAP_SLACK;
         if d >= cap {
             return cap;
         }
@@ -279,7 +282,7 @@ impl Env {
             'outer: for (ca, ra) in &la.spheres {
                 let ca = pa.transform_point(*ca);
                 for (cb, rb) in &lb_.spheres {
-                    m = m.min((ca - pb.transform_point(*cb)).length() - ra - rb);
+                    m = m.min((ca - pb.transform_point(*cb)).length() - ra - rb - GAP_SLACK);
                     if m < exact_below {
                         break 'outer;
                     }
@@ -298,7 +301,7 @@ impl Env {
             for sb in &lb_.shapes {
                 let g = gap_between(&sa.shape, &(pa * sa.local), &sb.shape, &(pb * sb.local), ex);
                 ex = ex.min(g.distance);
-                if ex <= 0.0 {
+                if ex < 0.0 {
                     return ex;
                 }
             }

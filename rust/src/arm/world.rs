@@ -135,7 +135,10 @@ fn components(n_vertices: usize, triangles: &[[u32; 3]]) -> usize {
     }
     for t in triangles {
         for k in 1..3 {
-            let (a, b) = (find(&mut parent, t[0] as usize), find(&mut parent, t[k] as usize));
+            let (a, b) = (
+                find(&mut parent, t[0] as usize),
+                find(&mut parent, t[k] as usize),
+            );
             if a != b {
                 parent[a] = b;
             }
@@ -147,7 +150,9 @@ fn components(n_vertices: usize, triangles: &[[u32; 3]]) -> usize {
             used[v as usize] = true;
         }
     }
-    (0..n_vertices).filter(|&v| used[v] && find(&mut parent, v) == v).count()
+    (0..n_vertices)
+        .filter(|&v| used[v] && find(&mut parent, v) == v)
+        .count()
 }
 
 fn signed_volume(vertices: &[Vector], triangles: &[[u32; 3]]) -> f64 {
@@ -333,6 +338,14 @@ pub fn aabb_distance(b: &Aabb, p: Vector) -> f64 {
     d.length()
 }
 
+/// True when a box distance `d` (0 for overlapping boxes) proves the shapes
+/// inside are at least `cap` apart. Overlapping boxes prove nothing, even
+/// for a cap <= 0: the shapes may overlap.
+#[inline]
+fn far(d: f64, cap: f64) -> bool {
+    d > 0.0 && d >= cap
+}
+
 /// Distance between two boxes (0 when they overlap).
 #[inline]
 pub fn aabb_gap(a: &Aabb, b: &Aabb) -> f64 {
@@ -351,17 +364,21 @@ pub struct Nearest {
     pub obstacle: usize,
 }
 
-/// Result of [`World::shape_gap`]: a lower bound on the distance between a
-/// body and an obstacle, with witness points when they are disjoint.
+/// Result of [`World::shape_gap`]: a lower bound on the signed distance
+/// between a body and an obstacle, with witnesses.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Gap {
-    /// Lower bound on the distance (m); <= 0 when the shapes touch or overlap;
-    /// `cap` when they are at least `cap` apart.
+    /// Lower bound on the signed distance (m): the separation minus
+    /// [`GAP_SLACK`] when disjoint, the negative penetration depth (minus the
+    /// slack) when the shapes overlap or touch; `cap` when they are at least
+    /// `cap` apart.
     pub distance: f64,
-    /// Closest point on the body and on the obstacle (NaN unless disjoint and closer than `cap`).
+    /// A point of the body: the closest one, or the deepest one when they overlap (NaN when unknown).
     pub body_point: Vector,
-    /// See `body_point`.
+    /// The matching point of the obstacle (NaN when unknown).
     pub obstacle_point: Vector,
+    /// Unit direction in which moving `body_point` increases the distance (NaN when unknown).
+    pub normal: Vector,
 }
 
 impl Gap {
@@ -370,13 +387,16 @@ impl Gap {
             distance: cap,
             body_point: Vector::NAN,
             obstacle_point: Vector::NAN,
+            normal: Vector::NAN,
         }
     }
-    fn touching() -> Self {
+    /// Overlapping (or touching) with no depth known: just below zero.
+    fn overlapping() -> Self {
         Gap {
-            distance: 0.0,
+            distance: -GAP_SLACK,
             body_point: Vector::NAN,
             obstacle_point: Vector::NAN,
+            normal: Vector::NAN,
         }
     }
 }
@@ -391,22 +411,41 @@ pub struct BodyAt<'a> {
     pub aabb: Aabb,
 }
 
-/// Exact distance between two posed shapes, capped; detects one solid inside
-/// the other (parry's mesh distance only sees the surfaces).
+/// The penetration of two overlapping shapes (parry's contact: EPA on convex
+/// pairs, the deepest part contact on meshes), as a [`Gap`].
+fn penetration(a: &PosedShape, pa: &Pose, b: &PosedShape, pb: &Pose) -> Gap {
+    match query::contact(pa, &*a.shape, pb, &*b.shape, 0.0) {
+        Ok(Some(c)) if c.dist <= 0.0 => Gap {
+            distance: c.dist - GAP_SLACK,
+            body_point: c.point1,
+            obstacle_point: c.point2,
+            normal: -c.normal1,
+        },
+        _ => Gap::overlapping(),
+    }
+}
+
+/// True when one solid mesh holds the other shape entirely (parry's mesh
+/// distance only sees the surfaces).
+fn contains(a: &PosedShape, pa: &Pose, b: &PosedShape, pb: &Pose) -> bool {
+    let a_in_b = b.solid
+        && b.shape.as_trimesh().is_some()
+        && b.shape.contains_point(pb, pa.transform_point(a.reference));
+    let b_in_a = a.solid
+        && a.shape.as_trimesh().is_some()
+        && a.shape.contains_point(pa, pb.transform_point(b.reference));
+    a_in_b || b_in_a
+}
+
+/// Lower bound on the signed distance between two posed shapes, capped.
 pub fn gap_between(a: &PosedShape, pa: &Pose, b: &PosedShape, pb: &Pose, cap: f64) -> Gap {
-    let res = query::closest_points(pa, &*a.shape, pb, &*b.shape, cap.max(0.0));
-    match res {
-        Ok(ClosestPoints::Intersecting) => Gap::touching(),
+    // a margin of 0 makes parry's mesh traversal prune every node: ask for
+    // a little more and cap the answer
+    match query::closest_points(pa, &*a.shape, pb, &*b.shape, cap.max(1e-6)) {
+        Ok(ClosestPoints::Intersecting) => penetration(a, pa, b, pb),
         Ok(ClosestPoints::WithinMargin(p1, p2)) => {
-            // a solid mesh can hold the other shape entirely
-            let a_in_b = b.solid
-                && b.shape.as_trimesh().is_some()
-                && b.shape.contains_point(pb, pa.transform_point(a.reference));
-            let b_in_a = a.solid
-                && a.shape.as_trimesh().is_some()
-                && a.shape.contains_point(pa, pb.transform_point(b.reference));
-            if a_in_b || b_in_a {
-                return Gap::touching();
+            if contains(a, pa, b, pb) {
+                return Gap::overlapping();
             }
             let d = (p1 - p2).length() - GAP_SLACK;
             if d >= cap {
@@ -416,25 +455,19 @@ pub fn gap_between(a: &PosedShape, pa: &Pose, b: &PosedShape, pb: &Pose, cap: f6
                     distance: d,
                     body_point: p1,
                     obstacle_point: p2,
+                    normal: (p1 - p2).normalize_or_zero(),
                 }
             }
         }
         Ok(ClosestPoints::Disjoint) => {
-            // farther than cap from the surface, but possibly inside a solid mesh
-            let a_in_b = b.solid
-                && b.shape.as_trimesh().is_some()
-                && b.shape.contains_point(pb, pa.transform_point(a.reference));
-            let b_in_a = a.solid
-                && a.shape.as_trimesh().is_some()
-                && a.shape.contains_point(pa, pb.transform_point(b.reference));
-            if a_in_b || b_in_a {
-                Gap::touching()
+            if contains(a, pa, b, pb) {
+                Gap::overlapping()
             } else {
                 Gap::far(cap)
             }
         }
         // every pair of the shapes built here is supported; be conservative anyway
-        Err(_) => Gap::touching(),
+        Err(_) => Gap::overlapping(),
     }
 }
 
@@ -489,7 +522,7 @@ impl World {
             obstacle: usize::MAX - 1,
         };
         for (i, o) in self.obstacles.iter().enumerate() {
-            if skip(i) || aabb_distance(&o.aabb, p) >= best.distance {
+            if skip(i) || far(aabb_distance(&o.aabb, p), best.distance) {
                 continue;
             }
             let (d, q) = o.nearest(p);
@@ -545,7 +578,7 @@ impl World {
             };
         }
         let o = &self.obstacles[i];
-        if aabb_distance(&o.aabb, p) >= cap {
+        if far(aabb_distance(&o.aabb, p), cap) {
             return none;
         }
         let (d, q) = o.nearest(p);
@@ -567,7 +600,7 @@ impl World {
             return self.grid_gap(body, cap);
         }
         let o = &self.obstacles[i];
-        if aabb_gap(&o.aabb, &body.aabb) >= cap {
+        if far(aabb_gap(&o.aabb, &body.aabb), cap) {
             return Gap::far(cap);
         }
         gap_between(body.shape, &body.pose, &o.shape, &o.pose, cap)
@@ -582,23 +615,28 @@ impl World {
         let s = g.resolution();
         let o = g.origin();
         let shape = g.shape();
-        // distance to the outside of the grid box, from the body's AABB
-        let mut best = Gap::far(cap);
+        // distance to the outside of the grid box, from the body's AABB (the
+        // AABB bounds the body, so this is a lower bound)
+        let mut outside = f64::INFINITY;
         for a in 0..3 {
             let lo = body.aabb.mins[a] - o[a];
             let hi = o[a] + s * shape[a] as f64 - body.aabb.maxs[a];
-            let d = lo.min(hi);
-            if d < best.distance {
-                best = Gap {
-                    distance: d.max(0.0),
-                    body_point: Vector::NAN,
-                    obstacle_point: Vector::NAN,
-                };
-            }
+            outside = outside.min(lo.min(hi));
         }
-        if best.distance <= 0.0 {
-            return Gap::touching();
+        let no_witness = |d: f64| Gap {
+            distance: d,
+            body_point: Vector::NAN,
+            obstacle_point: Vector::NAN,
+            normal: Vector::NAN,
+        };
+        if outside <= 0.0 {
+            return no_witness(outside.min(-GAP_SLACK));
         }
+        let mut best = if outside < cap {
+            no_witness(outside)
+        } else {
+            Gap::far(cap)
+        };
         let reach = best.distance;
         let lo_c = |a: usize| (((body.aabb.mins[a] - reach - o[a]) / s).floor().max(0.0)) as usize;
         let hi_c = |a: usize| {
@@ -621,7 +659,7 @@ impl World {
                     let mins = Vector::new(o[0] + s * x as f64, o[1] + s * y as f64, o[2] + s * za);
                     let maxs = Vector::new(mins.x + s, mins.y + s, o[2] + s * zb);
                     let cell = Aabb::new(mins, maxs);
-                    if aabb_gap(&cell, &body.aabb) >= best.distance {
+                    if far(aabb_gap(&cell, &body.aabb), best.distance) {
                         continue;
                     }
                     let boxed = PosedShape {
@@ -639,7 +677,7 @@ impl World {
                     );
                     if gap.distance < best.distance {
                         best = gap;
-                        if best.distance <= 0.0 {
+                        if best.distance < 0.0 {
                             return best;
                         }
                     }
