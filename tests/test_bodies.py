@@ -14,6 +14,8 @@ import pytest
 import hevc_otpa as ho
 from hevc_otpa import motionbenchmaker as mbm
 
+from arm_reference import CoalReference
+
 TREE_URDF = """<?xml version="1.0"?>
 <robot name="tree">
   <link name="base"/>
@@ -83,62 +85,6 @@ def test_fk_matches_pinocchio_on_a_tree(tmp_path):
         replace_all=True,
     )
     assert _fk_error(robot, n=100) < 1e-12
-
-
-# ------------------------------------------------------------ coal reference
-class CoalReference:
-    """Coal distances on the URDF collision geometry: every robot geometry
-    against every scene object (minus allowed contacts), and the geometry of
-    the core's self pairs."""
-
-    def __init__(self, robot, scene):
-        self.robot = robot
-        gm = robot.collision_model.copy()
-        links = {}
-        for k, go in enumerate(gm.geometryObjects):
-            links[k] = str(robot.model.frames[go.parentFrame].name)
-        n_robot = len(gm.geometryObjects)
-        objs = []
-        for o in scene.objects():
-            if isinstance(o, ho.Box):
-                g, R = coal.Box(*o.size), o.rotation
-            elif isinstance(o, ho.Sphere):
-                g, R = coal.Sphere(o.radius), np.eye(3)
-            elif isinstance(o, ho.Cylinder):
-                g, R = coal.Cylinder(o.radius, o.height), o.rotation
-            else:
-                raise NotImplementedError(type(o))
-            go = pin.GeometryObject(
-                f"obs_{o.name}", 0, 0, pin.SE3(R, np.asarray(o.center, dtype=float)), g
-            )
-            objs.append((gm.addGeometryObject(go), o.name))
-        gm.removeAllCollisionPairs()
-        self.world_pairs, self.self_pairs = [], []
-        allowed = set(scene.allowed_contacts)
-        for k in range(n_robot):
-            for j, name in objs:
-                if (links[k], name) not in allowed:
-                    self.world_pairs.append(len(gm.collisionPairs))
-                    gm.addCollisionPair(pin.CollisionPair(k, j))
-        names = robot.collision_links
-        core_pairs = {
-            frozenset((names[a], names[b])) for a, b in robot.collision_env(None).self_pairs
-        }
-        for a in range(n_robot):
-            for b in range(a + 1, n_robot):
-                if frozenset((links[a], links[b])) in core_pairs:
-                    self.self_pairs.append(len(gm.collisionPairs))
-                    gm.addCollisionPair(pin.CollisionPair(a, b))
-        self.gm, self.gd = gm, pin.GeometryData(gm)
-        self.data = robot.model.createData()
-
-    def distances(self, q):
-        """(min world distance, min self distance), metres (≤ 0 in contact)."""
-        pin.computeDistances(self.robot.model, self.data, self.gm, self.gd, q)
-        d = np.array([r.min_distance for r in self.gd.distanceResults])
-        w = d[self.world_pairs].min() if self.world_pairs else math.inf
-        s = d[self.self_pairs].min() if self.self_pairs else math.inf
-        return float(w), float(s)
 
 
 def _configs(robot, problems, n, rng, spread=0.15):

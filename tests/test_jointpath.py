@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import hevc_otpa as ho
+from arm_reference import CoalReference
 
 pytest.importorskip("pinocchio")
 pytest.importorskip("ompl")
@@ -22,33 +23,26 @@ DELTA = 0.01
 
 @pytest.fixture(scope="module")
 def setup():
-    grid = ho.Scene.load(SCENE).to_grid(0.02)
+    scene = ho.Scene.load(SCENE)
     robot = ho.Robot.panda()
     q0 = np.array(robot.ready)
-    return robot, grid, q0
+    # the grid guides the end-effector search; the scene is the world
+    return robot, scene.to_grid(0.02), q0, scene, CoalReference(robot, scene)
 
 
-def _independent_check(robot, grid, Q, delta, dq_max=0.002):
-    """Fine joint-space sampling, exact sphere-obstacle distance (moving spheres)."""
-    moving = robot.collision_spheres.joint != 0
-    worst = math.inf
-    for a, b in zip(Q[:-1], Q[1:], strict=True):
-        n = max(2, math.ceil(float(np.abs(b - a).max()) / dq_max) + 1)
-        for t in np.linspace(0.0, 1.0, n):
-            q = a + t * (b - a)
-            assert robot.within_limits(q)
-            c, r, _ = robot.link_spheres(q)
-            d = grid.clearance(c[moving]) - r[moving]
-            worst = min(worst, float(d.min()))
-    assert worst >= delta - 1e-9, worst
+def _independent_check(robot, ref, Q, delta, dq_max=0.002):
+    """Fine joint-space sampling of coal's mesh distance (and the limits)."""
+    assert all(robot.within_limits(q) for q in Q)
+    worst = ref.dense(Q, dq_max)
+    assert worst >= delta - 1e-6, worst
     return worst
 
 
 def test_workspace_route_follows_theta_star_path(setup):
-    robot, grid, q0 = setup
+    robot, grid, q0, scene, ref = setup
     p0 = robot.ee_position(q0)
     ee = ho.plan(grid, p0, (0.35, 0.35, 0.35), method="theta*", clearance=0.06).path
-    jp = workspace_to_joint_path(robot, grid, ee, q0, DELTA, step=0.005)
+    jp = workspace_to_joint_path(robot, scene, ee, q0, DELTA, step=0.005)
     assert isinstance(jp, JointPath)
     assert jp.route == "workspace"
     assert jp.q.shape == (len(jp.ee_path), robot.nq)
@@ -66,20 +60,20 @@ def test_workspace_route_follows_theta_star_path(setup):
     chord = 0.5 * (jp.ee_path[:-1] + jp.ee_path[1:])
     assert np.linalg.norm(mids - chord, axis=1).max() < 2e-3
     assert np.abs(np.diff(jp.q, axis=0)).max() <= 0.15
-    _independent_check(robot, grid, jp.q, DELTA)
+    _independent_check(robot, ref, jp.q, DELTA)
 
 
 def test_keep_orientation(setup):
-    robot, grid, q0 = setup
+    robot, grid, q0, scene, ref = setup
     p0 = robot.ee_position(q0)
     ee = np.array([p0, p0 + (0.0, 0.15, -0.1)])
-    jp = workspace_to_joint_path(robot, grid, ee, q0, DELTA, keep_orientation=True)
+    jp = workspace_to_joint_path(robot, scene, ee, q0, DELTA, keep_orientation=True)
     assert jp.route == "workspace"
     R0 = robot.fk(q0)[:3, :3]
     for q in jp.q:
         R = robot.fk(q)[:3, :3]
         assert np.linalg.norm(R.T @ R0 - np.eye(3)) < 1e-2
-    _independent_check(robot, grid, jp.q, DELTA)
+    _independent_check(robot, ref, jp.q, DELTA)
 
 
 def _through_obstacle(robot, q0):
@@ -89,44 +83,44 @@ def _through_obstacle(robot, q0):
 
 
 def test_fallback_joint_space_is_certified_and_seeded(setup):
-    robot, grid, q0 = setup
+    robot, grid, q0, scene, ref = setup
     ee = _through_obstacle(robot, q0)
-    jp = workspace_to_joint_path(robot, grid, ee, q0, DELTA, seed=7)
+    jp = workspace_to_joint_path(robot, scene, ee, q0, DELTA, seed=7)
     assert jp.route == "joint-space"
     assert "workspace_failure" in jp.diagnostics
     np.testing.assert_array_equal(jp.q[0], q0)
     assert np.linalg.norm(robot.ee_position(jp.q[-1]) - ee[-1]) < 2e-4
     for a, b in zip(jp.q[:-1], jp.q[1:], strict=True):
-        assert robot.segment_is_safe(a, b, grid, DELTA)
-    _independent_check(robot, grid, jp.q, DELTA)
-    again = workspace_to_joint_path(robot, grid, ee, q0, DELTA, seed=7)
+        assert robot.segment_is_safe(a, b, scene, DELTA)
+    _independent_check(robot, ref, jp.q, DELTA)
+    again = workspace_to_joint_path(robot, scene, ee, q0, DELTA, seed=7)
     np.testing.assert_array_equal(again.q, jp.q)
 
 
 def test_no_fallback_raises(setup):
-    robot, grid, q0 = setup
+    robot, grid, q0, scene, ref = setup
     with pytest.raises(ho.PlanningError, match="workspace route failed"):
         workspace_to_joint_path(
-            robot, grid, _through_obstacle(robot, q0), q0, DELTA, fallback=False
+            robot, scene, _through_obstacle(robot, q0), q0, DELTA, fallback=False
         )
 
 
 def test_unreachable_target_raises(setup):
-    robot, grid, q0 = setup
+    robot, grid, q0, scene, ref = setup
     p0 = robot.ee_position(q0)
     with pytest.raises(IKError, match="no Δ-safe IK solution") as info:
-        workspace_to_joint_path(robot, grid, np.array([p0, (1.6, 0.0, 0.4)]), q0, DELTA)
+        workspace_to_joint_path(robot, scene, np.array([p0, (1.6, 0.0, 0.4)]), q0, DELTA)
     assert isinstance(info.value, ho.PlanningError)
     assert "unreachable" in str(info.value)
 
 
 def test_bad_inputs(setup):
-    robot, grid, q0 = setup
+    robot, grid, q0, scene, ref = setup
     p0 = robot.ee_position(q0)
     with pytest.raises(ValueError, match="ee_path"):
-        workspace_to_joint_path(robot, grid, np.zeros((2, 2)), q0, DELTA)
+        workspace_to_joint_path(robot, scene, np.zeros((2, 2)), q0, DELTA)
     with pytest.raises(ValueError, match="FK"):
-        workspace_to_joint_path(robot, grid, np.array([p0 + 0.1, p0]), q0, DELTA)
+        workspace_to_joint_path(robot, scene, np.array([p0 + 0.1, p0]), q0, DELTA)
 
 
 # ---------------------------------------------------------------- OMPL backend

@@ -12,6 +12,7 @@ import pinocchio as pin
 import pytest
 
 import hevc_otpa as ho
+from arm_reference import CoalReference
 from hevc_otpa.pipeline import reach_bounds
 
 SCENE = Path(__file__).resolve().parents[1] / "examples" / "scenes" / "lab_bench.yaml"
@@ -23,18 +24,18 @@ def setup():
     robot = ho.Robot.panda()
     scene = ho.Scene.load(SCENE)
     grid = scene.to_grid(0.02, bounds=reach_bounds(robot))
+    REF["ref"] = CoalReference(robot, scene)
     return robot, scene, grid
+
+
+REF: dict = {}
 
 
 def _check_trajectory(robot, grid, traj, delta):
     """Independent checks on the returned samples."""
-    moving = robot.collision_spheres.joint != 0
-    # every 5th sample (5 ms): exact clearance of every moving sphere
-    worst = math.inf
-    for q in traj.q[::5]:
-        c, r, _ = robot.link_spheres(q)
-        worst = min(worst, float((grid.clearance(c[moving]) - r[moving]).min()))
-    assert worst >= delta - 1e-9, worst
+    # every 5th sample (5 ms): coal's distance on the collision meshes
+    worst = REF["ref"].worst(traj.q[::5])
+    assert worst >= delta - 1e-6, worst
     assert np.all(traj.q >= robot.lower - 1e-9) and np.all(traj.q <= robot.upper + 1e-9)
     lim = traj.limits
     assert np.all(np.abs(traj.qd) <= np.asarray(lim["velocity"]) * 1.01)
@@ -78,13 +79,13 @@ def test_position_goal(setup):
 def test_joint_and_pose_goals(setup):
     robot, scene, grid = setup
     q_goal = robot.ik(np.array([0.35, 0.30, 0.35]), robot.ready).q
-    assert robot.is_safe(q_goal, grid, DELTA)
-    traj = ho.plan_trajectory(robot, None, robot.ready, q_goal, DELTA, grid=grid)
+    assert robot.is_safe(q_goal, scene, DELTA)
+    traj = ho.plan_trajectory(robot, scene, robot.ready, q_goal, DELTA, grid=grid)
     _check_trajectory(robot, grid, traj, DELTA)
     np.testing.assert_allclose(traj.q[-1], q_goal, atol=1e-9)
     pose = robot.fk(robot.ready)
     pose[:3, 3] = [0.40, 0.20, 0.40]  # same orientation: the route holds it
-    traj = ho.plan_trajectory(robot, None, robot.ready, pose, DELTA, grid=grid)
+    traj = ho.plan_trajectory(robot, scene, robot.ready, pose, DELTA, grid=grid)
     _check_trajectory(robot, grid, traj, DELTA)
     end = robot.fk(traj.q[-1])
     assert np.linalg.norm(end[:3, 3] - pose[:3, 3]) <= 1e-4
@@ -95,8 +96,8 @@ def test_joint_and_pose_goals(setup):
 def test_same_seed_same_trajectory(setup):
     robot, scene, grid = setup
     target = np.array([0.55, 0.10, 0.18])
-    a = ho.plan_trajectory(robot, None, robot.ready, target, DELTA, grid=grid, seed=3)
-    b = ho.plan_trajectory(robot, None, robot.ready, target, DELTA, grid=grid, seed=3)
+    a = ho.plan_trajectory(robot, scene, robot.ready, target, DELTA, grid=grid, seed=3)
+    b = ho.plan_trajectory(robot, scene, robot.ready, target, DELTA, grid=grid, seed=3)
     np.testing.assert_array_equal(a.q, b.q)
     np.testing.assert_array_equal(a.t, b.t)
 
@@ -105,17 +106,17 @@ def test_failures_name_their_stage(setup):
     robot, scene, grid = setup
     # out of reach: the goal IK fails (after the search succeeded)
     with pytest.raises(ho.PlanningError) as exc:
-        ho.plan_trajectory(robot, None, robot.ready, np.array([1.3, 0.0, 0.3]), DELTA, grid=grid)
+        ho.plan_trajectory(robot, scene, robot.ready, np.array([1.3, 0.0, 0.3]), DELTA, grid=grid)
     assert exc.value.stage in ("ik", "joint path", "search")
     assert isinstance(exc.value.partial, dict) and "grid" in exc.value.partial
     # inside the instrument column: no ee path at all
     with pytest.raises(ho.NoPathError, match="search"):
-        ho.plan_trajectory(robot, None, robot.ready, np.array([0.9, 0.0, 0.3]), DELTA, grid=grid)
+        ho.plan_trajectory(robot, scene, robot.ready, np.array([0.9, 0.0, 0.3]), DELTA, grid=grid)
     # torque limits that gravity alone exceeds: retiming says so
     with pytest.raises(ho.RetimingError) as exc:
         ho.plan_trajectory(
             robot,
-            None,
+            scene,
             robot.ready,
             np.array([0.45, -0.1, 0.22]),
             DELTA,
@@ -130,18 +131,18 @@ def test_bad_input(setup):
     robot, scene, grid = setup
     target = np.array([0.45, -0.1, 0.22])
     with pytest.raises(ValueError, match="clearance must be finite"):
-        ho.plan_trajectory(robot, None, robot.ready, target, -0.01, grid=grid)
+        ho.plan_trajectory(robot, scene, robot.ready, target, -0.01, grid=grid)
     with pytest.raises(ValueError, match="goal must be"):
-        ho.plan_trajectory(robot, None, robot.ready, np.zeros(5), DELTA, grid=grid)
+        ho.plan_trajectory(robot, scene, robot.ready, np.zeros(5), DELTA, grid=grid)
     with pytest.raises(ValueError, match="goal must be finite"):
-        ho.plan_trajectory(robot, None, robot.ready, np.array([np.nan, 0, 0.2]), DELTA, grid=grid)
+        ho.plan_trajectory(robot, scene, robot.ready, np.array([np.nan, 0, 0.2]), DELTA, grid=grid)
     with pytest.raises(ValueError, match="q_start is not Δ-safe"):
-        ho.plan_trajectory(robot, None, robot.ready, target, 0.2, grid=grid)
+        ho.plan_trajectory(robot, scene, robot.ready, target, 0.2, grid=grid)
     with pytest.raises(ValueError, match="rigid"):
-        ho.plan_trajectory(robot, None, robot.ready, np.eye(4) * 2, DELTA, grid=grid)
+        ho.plan_trajectory(robot, scene, robot.ready, np.eye(4) * 2, DELTA, grid=grid)
     outside = np.array(robot.ready)
     outside[3] = 0.0  # panda_joint4 must stay below -0.0698
     with pytest.raises(ValueError, match="outside the joint limits.*panda_joint4"):
-        ho.plan_trajectory(robot, None, robot.ready, outside, DELTA, grid=grid)
+        ho.plan_trajectory(robot, scene, robot.ready, outside, DELTA, grid=grid)
     with pytest.raises(ValueError, match="equals q_start"):
-        ho.plan_trajectory(robot, None, robot.ready, np.array(robot.ready), DELTA, grid=grid)
+        ho.plan_trajectory(robot, scene, robot.ready, np.array(robot.ready), DELTA, grid=grid)

@@ -15,6 +15,7 @@ pytest.importorskip("clarabel")
 from scipy.interpolate import make_interp_spline  # noqa: E402
 
 import hevc_otpa as ho  # noqa: E402
+from arm_reference import CoalReference  # noqa: E402
 from hevc_otpa import smoothing  # noqa: E402
 from hevc_otpa.jointpath import workspace_to_joint_path  # noqa: E402
 from hevc_otpa.pipeline import reach_bounds  # noqa: E402
@@ -26,26 +27,26 @@ DELTA = 0.02
 @pytest.fixture(scope="module")
 def setup():
     robot = ho.Robot.panda()
-    grid = ho.Scene.load(SCENE).to_grid(0.02, bounds=reach_bounds(robot))
+    scene = ho.Scene.load(SCENE)
+    grid = scene.to_grid(0.02, bounds=reach_bounds(robot))  # for the end-effector search
     q0 = np.array(robot.ready)
     paths = []
     for target in [(0.55, 0.1, 0.18), (0.45, -0.1, 0.22), (0.3, 0.3, 0.3)]:
         ee = ho.plan(grid, robot.ee_position(q0), target, method="hevc", clearance=0.07).path
-        paths.append(workspace_to_joint_path(robot, grid, ee, q0, DELTA))
-    return robot, grid, paths
+        paths.append(workspace_to_joint_path(robot, scene, ee, q0, DELTA))
+    SETUP_REF["ref"] = CoalReference(robot, scene)
+    return robot, scene, paths
 
 
-def _dense_clearance(robot, grid, path, ds=0.002):
-    """Exact sphere clearance at joint-space samples at most ``ds`` rad apart."""
+SETUP_REF: dict = {}
+
+
+def _dense_clearance(robot, scene, path, ds=0.004):
+    """Coal's mesh distance at joint-space samples at most ``ds`` rad apart."""
     s = np.linspace(0.0, path.length, int(math.ceil(path.length / ds)) + 1)
     Q = path(s)
-    moving = robot.collision_spheres.joint != 0
-    worst = math.inf
-    for q in Q:
-        assert robot.within_limits(q)
-        c, r, _ = robot.link_spheres(q)
-        worst = min(worst, float((grid.clearance(c[moving]) - r[moving]).min()))
-    return worst
+    assert all(robot.within_limits(q) for q in Q)
+    return SETUP_REF["ref"].worst(Q)
 
 
 def _fd_energy(path, n=20001):
@@ -68,7 +69,7 @@ def test_smoothed_paths_are_delta_safe_and_c2(setup):
         # rest at both ends (what the retiming stage expects)
         np.testing.assert_allclose(path(0.0, 1), 0.0, atol=1e-12)
         np.testing.assert_allclose(path(path.length, 1), 0.0, atol=1e-12)
-        assert _dense_clearance(robot, grid, path) >= DELTA - 1e-9
+        assert _dense_clearance(robot, grid, path) >= DELTA - 1e-6
         # C2: value, first and second derivative agree across every breakpoint
         eps = 1e-9
         for b in path.breakpoints[1:-1]:
@@ -158,7 +159,7 @@ def test_bad_input(setup):
         ho.smooth(robot, bad, grid, DELTA)
     with pytest.raises(ValueError, match="clearance must be finite and >= 0"):
         ho.smooth(robot, Q, grid, -0.01)
-    with pytest.raises(ValueError, match="grid must be a 3D"):
+    with pytest.raises(ValueError, match="grid must be 3D"):
         ho.smooth(robot, Q, ho.OccupancyGrid(np.zeros((4, 4), bool)), DELTA)
     with pytest.raises(ValueError, match="no motion"):
         ho.smooth(robot, np.array([Q[0], Q[0]]), grid, DELTA)

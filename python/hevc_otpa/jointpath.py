@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from .errors import InvalidInputError, PlanningError
+from .world import as_world
 
 
 class IKError(PlanningError):
@@ -94,6 +95,7 @@ def plan_joint_space(
     (:meth:`Robot.segment_is_safe`); unbounded joints are sampled in [−π, π]."""
     from . import ompl_backend
 
+    grid = as_world(grid)
     lo = np.where(np.isfinite(robot.lower), robot.lower, -math.pi)
     hi = np.where(np.isfinite(robot.upper), robot.upper, math.pi)
     return ompl_backend.plan_joint_path(
@@ -151,11 +153,11 @@ def _push(
     """Null-space ascent of the arm clearance at a fixed ee target.
 
     The direction is the null-space projection of Σ_i w_i ∇c_i over the
-    spheres below ``want`` (w_i = want − c_i): pushing only the single
-    closest sphere zig-zags when two of them compete (e.g. a wrist between
-    an instrument and a tray wall)."""
+    links below ``want`` (w_i = want − c_i, c_i the exact link clearance):
+    pushing only the single closest link zig-zags when two of them compete
+    (e.g. a wrist between an instrument and a tray wall)."""
 
-    cap = want + float(robot.collision_spheres.radii.max()) + 1e-9  # values above want are not used
+    cap = want + 1e-9  # values above want are not used
 
     def evaluate(qv: np.ndarray) -> tuple[float, np.ndarray]:
         vals, grads = robot.clearance(qv, grid, return_all=True, cap=cap)
@@ -216,7 +218,8 @@ def workspace_to_joint_path(
     Parameters
     ----------
     robot : Robot
-    grid : OccupancyGrid (3D)
+    grid : Scene, World or OccupancyGrid (3D)
+        The world every configuration and segment is certified against.
     ee_path : (K, 3) array-like
         End-effector positions (m), world frame, K >= 1; the first must be
         within ``start_tolerance`` of FK(``q_start``) (it is replaced by it).
@@ -272,19 +275,16 @@ def workspace_to_joint_path(
     delta = float(clearance)
     if not (math.isfinite(delta) and delta >= 0):
         raise InvalidInputError(f"clearance must be finite and >= 0, got {clearance!r}")
-    if getattr(grid, "ndim", None) != 3:
-        raise InvalidInputError("grid must be a 3D OccupancyGrid")
+    grid = as_world(grid)  # a Scene, World or 3D OccupancyGrid
     P = np.asarray(ee_path, dtype=np.float64)
     if P.ndim != 2 or P.shape[1] != 3 or len(P) < 1 or not np.isfinite(P).all():
         raise InvalidInputError(f"ee_path must be a finite (K, 3) array, got shape {P.shape}")
     if not (step > 0 and max_joint_step > 0):
         raise InvalidInputError("step and max_joint_step must be > 0")
     q0 = robot.check_q(q_start, "q_start").copy()
-    if not robot.is_safe(q0, grid, delta):
-        raise InvalidInputError(
-            f"q_start is not Δ-safe (clearance {robot.clearance(q0, grid, gradient=False):.4f} m "
-            f"< Δ = {delta} m, or outside limits / self-collision)"
-        )
+    verdict = robot.check(q0, grid, delta)
+    if verdict[0] != "safe":
+        raise InvalidInputError(f"q_start is not Δ-safe: {verdict}")
     M0 = robot.fk(q0)
     p0 = M0[:3, 3]
     if float(np.linalg.norm(P[0] - p0)) > start_tolerance:
@@ -413,7 +413,7 @@ def workspace_to_joint_path(
     Q = res.path
     ee = np.array([robot.ee_position(qv) for qv in Q])
     diag["goal_ee_error"] = float(np.linalg.norm(ee[-1] - goal))
-    diag["min_clearance"] = float(min(robot.clearance(qv, grid, gradient=False) for qv in Q))
+    diag["min_clearance"] = float(robot.clearance_many(Q, grid).min())
     diag["runtime_s"] = time.perf_counter() - t0
     diag["certified"] = True
     return JointPath(Q, "joint-space", ee, diag)

@@ -33,7 +33,6 @@ carrying the partial results (``exc.partial``, a dict).
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from collections import OrderedDict
@@ -44,6 +43,7 @@ import pinocchio as pin
 
 from . import metrics as mt
 from .errors import InvalidInputError, NoPathError, PlanningError
+from .world import as_world
 
 __all__ = ["plan_trajectory", "reach_bounds", "scene_grid", "sampled_clearance"]
 
@@ -69,14 +69,10 @@ def reach_bounds(robot: Any, margin: float = 0.1) -> tuple[np.ndarray, np.ndarra
 
 
 def scene_grid(scene: Any, resolution: float, bounds: Any) -> Any:
-    """``scene.to_grid(resolution, bounds)``, cached on the scene's content."""
+    """``scene.to_grid(resolution, bounds)``, cached on the scene's content
+    (numbers and mesh bytes, :meth:`Scene.content_key`)."""
     lo, hi = (np.asarray(b, dtype=np.float64) for b in bounds)
-    key = (
-        json.dumps(scene.to_dict(), sort_keys=True, default=str),
-        float(resolution),
-        tuple(np.round(lo, 9)),
-        tuple(np.round(hi, 9)),
-    )
+    key = (scene.content_key(), float(resolution), lo.tobytes(), hi.tobytes())
     grid = _GRID_CACHE.get(key)
     if grid is None:
         grid = scene.to_grid(resolution, bounds=(lo, hi))
@@ -88,31 +84,20 @@ def scene_grid(scene: Any, resolution: float, bounds: Any) -> Any:
     return grid
 
 
-def sampled_clearance(robot: Any, grid: Any, Q: np.ndarray) -> np.ndarray:
-    """Exact min over the moving spheres of ``D(c_i(q)) − r_i`` for each row of
-    Q (T, nq) → (T,), metres.
+def sampled_clearance(robot: Any, world: Any, Q: np.ndarray) -> np.ndarray:
+    """Exact clearance (T,) of the robot's collision geometry to ``world`` (a
+    Scene, World or OccupancyGrid) at each row of Q (T, nq), metres."""
+    return robot.clearance_many(np.atleast_2d(np.asarray(Q, dtype=np.float64)), world, cap=10.0)
 
-    The grid's cell-centre EDT bounds which spheres can be the closest one;
-    only those get the exact (capped) distance, so the minimum is exact.
-    """
-    from .collision import _grid_bounds
 
-    chk = robot._collision()
-    Q = np.atleast_2d(np.asarray(Q, dtype=np.float64))
-    idx = chk._env_moving
-    C = chk.centres_batch(robot.data, Q)[0][:, idx]  # (T, E, 3)
-    T, E = C.shape[:2]
-    r = chk.radii[idx][None]
-    lb, ub = _grid_bounds(grid)(C.reshape(-1, 3))
-    lb, ub = lb.reshape(T, E) - r, ub.reshape(T, E) - r
-    best = ub.min(axis=1, keepdims=True)  # the true minimum is <= this
-    cand = lb <= best
-    cap = float((best + r.max()).max()) + 1e-9
-    t_i, e_i = np.nonzero(cand)
-    d, _ = grid._core.clearance(C[t_i, e_i], cap)
-    out = np.full((T, E), np.inf)
-    out[t_i, e_i] = np.minimum(d, cap) - r[0, e_i]
-    return out.min(axis=1)
+def _why(verdict: tuple, delta: float) -> str:
+    """A :meth:`Robot.check` verdict in words."""
+    kind, a, b, d = verdict
+    if kind == "limits":
+        return f"joint {a} is outside its limits"
+    if kind == "collision":
+        return f"link {a} is {d:.4f} m from {b!r} (< Δ = {delta} m)"
+    return f"links {a} and {b} are {d:.4f} m apart (self-collision)"
 
 
 def _goal(robot: Any, goal: Any, kind: str | None) -> tuple[str, np.ndarray]:
@@ -216,8 +201,11 @@ def plan_trajectory(
     Parameters
     ----------
     robot : Robot
-    scene : Scene
-        Obstacles in the robot's base frame (m). Ignored if ``grid`` is given.
+    scene : Scene or World
+        Obstacles in the robot's base frame (m): the exact geometry every
+        certificate is checked against. None: the grid is the world (declare
+        a base standing on it with ``World.from_grid(grid, allowed_contacts=...)``
+        passed as ``scene``).
     q_start : (nq,)
         Start configuration (rad); must be Δ-safe.
     goal : (nq,) joints, (3,) position or (4, 4) pose of the end-effector frame
@@ -229,7 +217,7 @@ def plan_trajectory(
     resolution, bounds
         Grid cell size (m) and box; default box: :func:`reach_bounds`.
     grid : OccupancyGrid, optional
-        A prebuilt 3D grid (skips the grid stage).
+        A prebuilt 3D grid for the end-effector search (skips the grid stage).
     method : str
         End-effector planner (``ho.plan`` method), default ``"hevc"``.
     ee_clearance : float, optional
@@ -286,12 +274,13 @@ def plan_trajectory(
     elif getattr(grid, "ndim", None) != 3:
         raise InvalidInputError("grid must be a 3D OccupancyGrid")
     partial["grid"] = grid
-    if not robot.is_safe(q0, grid, delta):
-        raise InvalidInputError(
-            f"q_start is not Δ-safe: sphere clearance "
-            f"{robot.clearance(q0, grid, gradient=False):.4f} m < Δ = {delta} m "
-            "(or outside the joint limits / in self-collision)"
-        )
+    # the truth the certificates use: the scene's exact geometry (the grid
+    # only guides the end-effector search), or the grid when it is the world
+    world = as_world(scene) if scene is not None else as_world(grid)
+    partial["world"] = world
+    verdict = robot.check(q0, world, delta)
+    if verdict[0] != "safe":
+        raise InvalidInputError(f"q_start is not Δ-safe: {_why(verdict, delta)}")
     M0 = robot.fk(q0)
     p0 = M0[:3, 3].copy()
     q_goal: np.ndarray | None = None
@@ -309,12 +298,10 @@ def plan_trajectory(
             raise InvalidInputError(f"the goal configuration is outside the joint limits: {bad}")
         if np.array_equal(q_goal, q0):
             raise InvalidInputError("the goal configuration equals q_start: nothing to plan")
-        if not robot.is_safe(q_goal, grid, delta):
+        verdict = robot.check(q_goal, world, delta)
+        if verdict[0] != "safe":
             raise IKError(
-                "the goal configuration is not Δ-safe (clearance "
-                f"{robot.clearance(q_goal, grid, gradient=False):.4f} m < Δ = {delta} m, "
-                "or outside the limits)",
-                partial=partial,
+                f"the goal configuration is not Δ-safe: {_why(verdict, delta)}", partial=partial
             )
         p_goal = robot.fk(q_goal)[:3, 3].copy()
     elif kind == "position":
@@ -355,7 +342,7 @@ def plan_trajectory(
     try:
         jp = workspace_to_joint_path(
             robot,
-            grid,
+            world,
             res.path,
             q0,
             delta,
@@ -375,7 +362,7 @@ def plan_trajectory(
             best = None
             for a, seed_q in enumerate([Q[-1], q0, robot.ready]):
                 sol = robot.ik(target, seed_q, q_prev=Q[-1], seed=seed * 100 + a)
-                if sol.success and robot.is_safe(sol.q, grid, delta):
+                if sol.success and robot.is_safe(sol.q, world, delta):
                     best = sol.q
                     break
             if best is None:
@@ -385,7 +372,7 @@ def plan_trajectory(
                 )
             q_goal = best
         try:
-            tail = _join(robot, grid, Q[-1], q_goal, delta, seed, joint_space_time_limit)
+            tail = _join(robot, world, Q[-1], q_goal, delta, seed, joint_space_time_limit)
         except PlanningError as e:
             raise JointPathError(
                 f"ik: cannot connect the route's end to the goal configuration: {e}",
@@ -403,7 +390,7 @@ def plan_trajectory(
             "the goal is already reached at q_start (the joint path has no motion)"
         )
     try:
-        path, sinfo = smooth(robot, Q, grid, delta, **opts)
+        path, sinfo = smooth(robot, Q, world, delta, **opts)
     except PlanningError as e:
         e.partial = partial
         raise
@@ -433,7 +420,7 @@ def plan_trajectory(
     sub = np.unique(np.r_[0 : len(traj.t) : stride, len(traj.t) - 1])
     Qs = traj.q[sub]
     within = np.all(Qs >= robot.lower - 1e-9) and np.all(Qs <= robot.upper + 1e-9)
-    cl = sampled_clearance(robot, grid, Qs)
+    cl = sampled_clearance(robot, world, Qs)
     partial["trajectory"] = traj
     if not within or cl.min() < delta - 1e-9:
         raise CertificationError(

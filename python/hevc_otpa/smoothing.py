@@ -14,8 +14,9 @@ QP (one per SQP iteration, Clarabel, sparse)
     minimise ∫‖θ''(s)‖² ds (exact: θ'' is piecewise linear in s)
     subject to the fixed end points, joint-limit and trust-region bounds on
     the control points, and, at sample points s_j of every span and every
-    robot sphere i near an obstacle, the clearance linearised with the
-    configuration-clearance gradient:
+    collision link i near an obstacle, its exact clearance (the Rust core:
+    link geometry against the world) linearised with its gradient from the
+    witness points:
     d_i(θ_k(s_j)) + ∇d_i · (θ(s_j) − θ_k(s_j)) ≥ min(Δ + margin, d_i(θ_k(s_j)))
     where the iterate is clear (the right-hand side keeps it feasible, so the
     energy never increases from one accepted iterate to the next), and ≥
@@ -26,8 +27,8 @@ Certification (never sampled)
     The curve is covered by chords. On a chord of parameter length h the
     curve deviates from the chord by at most h²/8 · max|θ_j''| per joint
     (θ'' is piecewise linear, so its maximum is at the breakpoints); a
-    sphere moves at most Σ_j ρ_ij δ_j for joint deviations δ (ρ: the
-    collision model's lever-arm bounds). Each chord is certified with
+    point of link i moves at most Σ_j ρ_ij δ_j for joint deviations δ (ρ:
+    :meth:`Robot.motion_bounds`). Each chord is certified with
     :meth:`Robot.certify_segment` at Δ + that bound (self-collision at
     twice it), so every point of the curve is Δ-safe. A failing chord is
     halved (the allowance shrinks 4×) before the curve is declared unsafe.
@@ -211,10 +212,6 @@ class Certificate:
     failed_end: float | None = None  # and ends
 
 
-def _checker(robot: Any):
-    return robot._collision()
-
-
 def certify_path(
     robot: Any,
     path: BSplinePath,
@@ -232,9 +229,9 @@ def certify_path(
     chord that fails is halved (up to ``max_split`` times) before the curve
     is declared unsafe: the failure may come from the allowance, not the curve.
     """
-    chk = _checker(robot)
-    rho = chk.rho[chk.moving] if grid is not None else chk.rho
-    rho_all = chk.rho
+    # how far any point of each link moves per unit of each joint (m/rad)
+    rho = robot.motion_bounds()
+    rho_all = rho
     if not (
         np.all(path.control >= robot.lower - 1e-12) and np.all(path.control <= robot.upper + 1e-12)
     ):
@@ -337,52 +334,20 @@ def _energy_matrix(n_spans: int) -> sp.csc_matrix:
 
 
 class _Linearizer:
-    """Sphere clearances at many configurations in one EDT call, gradients on demand.
+    """Exact link clearances at many configurations (the Rust core, in
+    parallel) and their gradients: values ``min(d, cap)`` (T, L) per link,
+    ``grad(t, e)`` → (m, nv) for selected (sample, link) pairs."""
 
-    Values are ``min(D, cap) − r``; spheres whose cheap EDT lower bound
-    already reaches ``cap`` skip the exact query (their value is then
-    ``cap − r``, above every constraint threshold).
-    """
-
-    def __init__(self, robot: Any, grid: Any, cap: float) -> None:
-        from .collision import _grid_bounds
-
-        self.robot = robot
-        self.chk = _checker(robot)
-        self.idx = self.chk._env_moving
-        self.grid = grid
+    def __init__(self, robot: Any, world: Any, cap: float) -> None:
+        self.env = robot.collision_env(world)
         self.cap = cap
-        self.bounds = _grid_bounds(grid)
-        self.r = self.chk.radii[self.idx]
 
     def __call__(self, Q: np.ndarray) -> tuple[np.ndarray, Any]:
-        """(T, nq) → values (T, E) and ``grad(t, e)`` → (m, nv) for selected pairs."""
-        chk = self.chk
-        T = len(Q)
-        E = len(self.idx)
-        C_all, Js = chk.centres_batch(self.robot.data, Q, jacobians=True)
-        C = C_all[:, self.idx]  # (T, E, 3)
-        flat = C.reshape(-1, 3)
-        lb, _ = self.bounds(flat)
-        d = np.minimum(lb, self.cap)
-        near_pts = np.zeros_like(flat)
-        near = np.flatnonzero(lb < self.cap)
-        if len(near):
-            dn, nn = self.grid._core.clearance(flat[near], self.cap)
-            d[near] = np.minimum(dn, self.cap)
-            near_pts[near] = nn
-        vals = d.reshape(T, E) - self.r[None]
-        dist = d.reshape(T, E)
-        npts = near_pts.reshape(T, E, 3)
-        maskf = chk._maskf[self.idx]
+        vals, G = self.env.link_clearances_many(np.ascontiguousarray(Q), self.cap)
+        vals, G = np.asarray(vals), np.asarray(G)
 
         def grad(t: np.ndarray, e: np.ndarray) -> np.ndarray:
-            c = C[t, e]
-            diff = c - npts[t, e]
-            g = diff / np.maximum(dist[t, e], 1e-12)[:, None]
-            v, w = Js[t, :3, :], Js[t, 3:, :]  # (m, 3, nv)
-            cg = np.cross(c, g)
-            return (np.einsum("mk,mkj->mj", g, v) + np.einsum("mk,mkj->mj", cg, w)) * maskf[e]
+            return G[t, e]
 
         return vals, grad
 
@@ -417,16 +382,17 @@ def smooth(
     joint_path : JointPath or (N, nq) array
         Waypoints whose straight segments are Δ-safe (e.g. from
         :func:`hevc_otpa.workspace_to_joint_path`).
-    grid : OccupancyGrid (3D)
+    grid : Scene, World or OccupancyGrid (3D)
+        The world the curve must keep Δ from (a Scene: its exact geometry).
     clearance : float
-        Δ (m), for every robot sphere along the whole curve.
+        Δ (m), for every collision link of the robot along the whole curve.
     spacing : float
         Control-point spacing along the input path (rad); sets the span count.
     margin : float
         Extra clearance (m) the linearised constraints ask for, so that the
         certified chord cover (which needs Δ + deviation) usually passes.
     activation : float
-        Spheres with clearance below Δ + activation (m) get constraints.
+        Links with clearance below Δ + activation (m) get constraints.
     samples_per_span : int
         Constraint sample points per span.
     trust_region, min_trust_region, max_trust_region : float
@@ -480,8 +446,9 @@ def smooth(
     delta = float(clearance)
     if not (math.isfinite(delta) and delta >= 0):
         raise InvalidInputError(f"clearance must be finite and >= 0, got {clearance!r}")
-    if getattr(grid, "ndim", None) != 3:
-        raise InvalidInputError("grid must be a 3D OccupancyGrid")
+    from .world import as_world
+
+    world = as_world(grid)
     for name, v in (
         ("spacing", spacing),
         ("trust_region", trust_region),
@@ -527,7 +494,7 @@ def smooth(
     def certify(path: BSplinePath) -> Certificate:
         t0 = time.perf_counter()
         c = certify_path(
-            robot, path, grid, delta, max_deviation=max_deviation, self_margin=self_margin
+            robot, path, world, delta, max_deviation=max_deviation, self_margin=self_margin
         )
         info.certify_time += time.perf_counter() - t0
         return c
@@ -545,7 +512,7 @@ def smooth(
     E1 = _energy_matrix(n) / current.h**3
     free = np.arange(3, n)  # control points C_3..C_{n-1}
     nf = len(free)
-    lin = _Linearizer(robot, grid, cap=delta + activation + _checker(robot).rmax + 1e-9)
+    lin = _Linearizer(robot, world, cap=delta + activation + 1e-9)
     radius = float(trust_region)
     settings = clarabel.DefaultSettings()
     settings.verbose = False
@@ -726,7 +693,7 @@ def smooth(
         )
     if not certified_input:
         for k in range(len(Q) - 1):
-            c = robot.certify_segment(Q[k], Q[k + 1], grid, delta, self_margin=self_margin)
+            c = robot.certify_segment(Q[k], Q[k + 1], world, delta, self_margin=self_margin)
             if not c.safe:
                 raise SmoothingError(
                     f"{msg}, and the input segment {k}→{k + 1} does not certify ({c.reason})",

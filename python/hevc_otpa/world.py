@@ -48,7 +48,7 @@ __all__ = ["World", "as_world"]
 
 _SCENE_CACHE: OrderedDict[str, World] = OrderedDict()
 _SCENE_CACHE_SIZE = 16
-_GRID_CACHE: weakref.WeakKeyDictionary[Any, World] = weakref.WeakKeyDictionary()
+_GRID_CACHE: weakref.WeakKeyDictionary[Any, dict] = weakref.WeakKeyDictionary()
 
 
 def _pose(rotation: np.ndarray, translation) -> np.ndarray:
@@ -91,7 +91,7 @@ class World:
         if len(self.objects) != len(self.names):
             raise InvalidInputError("objects must name the scene object of every obstacle")
         pairs = frozenset((str(a), str(b)) for a, b in allowed_contacts)
-        known = set(self.objects)
+        known = set(self.objects) | ({"grid"} if core.has_grid else set())
         for link, obj in pairs:
             if obj not in known:
                 raise InvalidInputError(
@@ -129,14 +129,25 @@ class World:
         return w
 
     @classmethod
-    def from_grid(cls, grid: OccupancyGrid) -> World:
-        """The obstacle set of a 3D grid (cached per grid; grids are immutable)."""
+    def from_grid(
+        cls, grid: OccupancyGrid, allowed_contacts: Iterable[tuple[str, str]] = ()
+    ) -> World:
+        """The obstacle set of a 3D grid (cached per grid; grids are
+        immutable). ``allowed_contacts``: ``(link, "grid")`` pairs that skip
+        the grid for that link — e.g. a base standing on a sensed floor —
+        declared explicitly, as MoveIt's ``<octomap>`` ACM entry."""
         if grid.ndim != 3:
             raise InvalidInputError(f"grid must be 3D for a robot arm, got {grid.ndim}D")
-        w = _GRID_CACHE.get(grid)
+        pairs = tuple(sorted((str(a), str(b)) for a, b in allowed_contacts))
+        cache = _GRID_CACHE.setdefault(grid, {})
+        w = cache.get(pairs)
         if w is None:
-            w = cls(_core.CoreWorld([], grid._core), key=f"grid:{id(grid)}")
-            _GRID_CACHE[grid] = w
+            w = cls(
+                _core.CoreWorld([], grid._core),
+                allowed_contacts=pairs,
+                key=f"grid:{id(grid)}:{pairs}",
+            )
+            cache[pairs] = w
         return w
 
     # ------------------------------------------------------------ queries
@@ -160,6 +171,8 @@ class World:
                     f"allowed contact ({link!r}, {obj!r}): the robot has no link {link!r}; "
                     f"links are {link_names}"
                 )
+            if obj == "grid" and self.has_grid:
+                out.append((index[link], -2))
             out += [(index[link], k) for k, o in enumerate(self.objects) if o == obj]
         return out
 

@@ -86,7 +86,8 @@ pub struct Env {
     pub robot: Arc<RobotModel>,
     /// The world.
     pub world: Arc<World>,
-    /// `allowed[l * n_obstacles + i]`: link `l` may touch obstacle `i`.
+    /// `allowed[l * (n_obstacles + 1) + i]`: link `l` may touch obstacle `i`
+    /// (`i = n_obstacles`: the grid).
     allowed: Vec<bool>,
 }
 
@@ -137,33 +138,30 @@ impl Bound {
 }
 
 impl Env {
-    /// Pairs `robot` with `world`; `allowed` lists (link, obstacle) contacts
-    /// that are never reported (a base on its mounting plate).
+    /// Pairs `robot` with `world`; `allowed` lists (link, source) contacts
+    /// that are never reported (a base on its mounting plate); a source is an
+    /// obstacle index or [`GRID`].
     pub fn new(
         robot: Arc<RobotModel>,
         world: Arc<World>,
         allowed: &[(usize, usize)],
     ) -> Result<Self> {
         let n = world.obstacles().len();
-        let mut mask = vec![false; robot.links.len() * n];
+        let mut mask = vec![false; robot.links.len() * (n + 1)];
         for &(l, i) in allowed {
-            if l >= robot.links.len() || i >= n {
-                return Err(invalid(format!(
-                    "allowed contact ({l}, {i}) is out of range"
-                )));
+            let slot = if i == GRID && world.grid().is_some() { n } else { i };
+            if l >= robot.links.len() || slot >= n + usize::from(world.grid().is_some()) {
+                return Err(invalid(format!("allowed contact ({l}, {i}) is out of range")));
             }
-            mask[l * n + i] = true;
+            mask[l * (n + 1) + slot] = true;
         }
-        Ok(Self {
-            robot,
-            world,
-            allowed: mask,
-        })
+        Ok(Self { robot, world, allowed: mask })
     }
 
     #[inline]
     fn skip(&self, l: usize, source: usize) -> bool {
-        source != GRID && self.allowed[l * self.world.obstacles().len() + source]
+        let n = self.world.obstacles().len();
+        self.allowed[l * (n + 1) + if source == GRID { n } else { source }]
     }
 
     /// Joint placements at `q` into `s.poses`.

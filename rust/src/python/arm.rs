@@ -601,16 +601,26 @@ fn options(
 
 #[pymethods]
 impl CoreEnv {
-    /// `allowed`: (link index, obstacle index) contacts that are never reported.
+    /// `allowed`: (link index, obstacle index) contacts that are never
+    /// reported; obstacle index -2 is the world's grid.
     #[new]
     #[pyo3(signature = (robot, world, allowed=Vec::new()))]
     fn new(
         py: Python<'_>,
         robot: &CoreRobot,
         world: &CoreWorld,
-        allowed: Vec<(usize, usize)>,
+        allowed: Vec<(usize, i64)>,
     ) -> PyResult<Self> {
-        let env = Env::new(robot.inner.clone(), world.inner.clone(), &allowed)
+        let mut pairs = Vec::with_capacity(allowed.len());
+        for (l, i) in allowed {
+            let source = match i {
+                -2 => GRID,
+                i if i >= 0 => i as usize,
+                _ => return Err(bad(py, format!("allowed contact ({l}, {i}): bad obstacle index"))),
+            };
+            pairs.push((l, source));
+        }
+        let env = Env::new(robot.inner.clone(), world.inner.clone(), &pairs)
             .map_err(|e| to_py_err(py, e))?;
         Ok(Self {
             inner: Arc::new(env),
@@ -695,6 +705,48 @@ impl CoreEnv {
                 .into_pyarray(py)
         };
         Ok((d.into_pyarray(py), a2(pts, 3), a2(grads, nq)))
+    }
+
+    /// [`Self::link_clearances`] at every row of `qs` (T, nq), in parallel:
+    /// values (T, L) and gradients (T, L, nq).
+    #[pyo3(signature = (qs, cap=1.0))]
+    #[allow(clippy::type_complexity)]
+    fn link_clearances_many<'py>(
+        &self,
+        py: Python<'py>,
+        qs: PyReadonlyArray2<'py, f64>,
+        cap: f64,
+    ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray3<f64>>)> {
+        let nq = self.inner.robot.nq();
+        let rows = qrows(py, &qs, nq, "qs")?;
+        check_cap(py, cap)?;
+        let nl = self.inner.robot.links.len();
+        let env = self.inner.clone();
+        let res: Vec<(Vec<f64>, Vec<f64>)> = detached(py, move || {
+            rows.par_iter()
+                .map(|q| {
+                    with_scratch(|s| {
+                        let res = env.link_clearances(q, cap, s);
+                        let mut g = vec![0.0; nl * nq];
+                        for (l, b) in res.iter().enumerate() {
+                            env.gradient(l, b, s, &mut g[l * nq..(l + 1) * nq]);
+                        }
+                        (res.iter().map(|b| b.value).collect(), g)
+                    })
+                })
+                .collect()
+        })?;
+        let t = res.len();
+        let mut d = Vec::with_capacity(t * nl);
+        let mut g = Vec::with_capacity(t * nl * nq);
+        for (a, b) in res {
+            d.extend(a);
+            g.extend(b);
+        }
+        Ok((
+            numpy::ndarray::Array2::from_shape_vec((t, nl), d).expect("shape").into_pyarray(py),
+            numpy::ndarray::Array3::from_shape_vec((t, nl, nq), g).expect("shape").into_pyarray(py),
+        ))
     }
 
     /// Exact minimum clearance to the world (m, capped at `cap`), its
