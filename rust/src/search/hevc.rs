@@ -146,6 +146,7 @@
 //!
 //! See [`Weights::default`].
 
+mod exact;
 mod jump;
 mod lattice;
 mod rules;
@@ -163,7 +164,7 @@ pub use lattice::Lattice;
 use self::jump::{Full, Jps2, JpsN, Targets};
 use self::rules::Rules;
 use self::search::{Cost, Counters, Ctx, Scratch};
-use super::{check_endpoint, dist, validate, Budget, Plan, Query, Stats, Workspace};
+use super::{check_endpoint, dist, tangent, validate, Budget, Plan, Query, Stats, Workspace};
 use crate::error::{invalid, Error, Result};
 use crate::grid::Grid;
 use crate::los::line_of_sight;
@@ -259,10 +260,103 @@ pub struct Report {
     pub raw_waypoints: usize,
     /// Final segments that failed the certified check (then the fallback ran).
     pub certify_failures: u64,
+    /// Length-only 2D queries: the returned path is the exact shortest
+    /// Δ-safe path (Δ = 0), or its certified polygonisation within
+    /// [`EXACT_TOL`] of it (Δ > 0).
+    pub exact: bool,
+    /// The exact optimum's length (cells) when `exact`, else NaN.
+    pub exact_length: f64,
+    /// States expanded by the exact search.
+    pub exact_expanded: u64,
+    /// Line-of-sight tests of the exact search.
+    pub exact_los: u64,
 }
+
+/// Relative excess over the exact optimum allowed to the polyline drawn
+/// around the Δ-circles' arcs (length-only queries at Δ > 0).
+pub const EXACT_TOL: f64 = 2e-6;
 
 thread_local! {
     static SCRATCH: RefCell<Scratch> = RefCell::new(Scratch::default());
+    static EXACT: RefCell<exact::ExactScratch> = RefCell::new(exact::ExactScratch::default());
+}
+
+impl Weights {
+    /// Whether the cost is pure length (β = γ = λ = 0).
+    pub fn is_length_only(&self) -> bool {
+        self.beta == 0.0 && self.gamma == 0.0 && self.lam == 0.0
+    }
+}
+
+fn polyline_length<const D: usize>(p: &[[f64; D]]) -> f64 {
+    p.windows(2).map(|w| dist(&w[0], &w[1])).sum()
+}
+
+/// The route's polyline ([`tangent::Route::polyline`]), certified segment
+/// by segment. Rounding can put a computed tangent segment a hair inside
+/// its circle, so the polyline is drawn around circles grown by 1e-9
+/// cells; a tangent whose segment then fails (it runs exactly Δ from some
+/// other obstacle: a pinch or a corridor exactly 2Δ wide) is redrawn at the
+/// exact radius, where such tangents are axis-aligned and exact. At Δ = 0
+/// the corners are exact and nothing changes.
+fn certified_polyline(
+    g: &Grid<2>,
+    route: &tangent::Route,
+    stats: &mut Stats,
+) -> Option<Vec<[f64; 2]>> {
+    let r = route.r;
+    let n = route.wraps.len();
+    let budget = EXACT_TOL * route.length / n.max(1) as f64;
+    let grow = if r > 0.0 { 1e-9 * r.max(1.0) } else { 0.0 };
+    let mut grows = vec![grow; n + 1];
+    let mut wgrow = vec![grow; n];
+    for _round in 0..4 {
+        let (p, owner) = route.polyline(budget, &grows, &wgrow);
+        let bad: Vec<usize> = (0..p.len() - 1)
+            .filter(|&i| {
+                stats.los_checks += 1;
+                !line_of_sight(g, &p[i], &p[i + 1], r)
+            })
+            .collect();
+        if bad.is_empty() {
+            return Some(p);
+        }
+        if r == 0.0 {
+            return None;
+        }
+        let mut changed = false;
+        let mut zero = |v: &mut Vec<f64>, k: usize| {
+            if v[k] > 0.0 {
+                v[k] = 0.0;
+                changed = true;
+            }
+        };
+        for i in bad {
+            match (owner[i], owner[i + 1]) {
+                // a polygon edge: from a pinned end, that end's tangent at
+                // the exact radius; else the whole polygon
+                (Some((wa, pa)), Some((wb, pb))) if wa == wb => {
+                    let entry = pa && i > 0 && owner[i - 1].map(|o| o.0) != Some(wa);
+                    let exit = pb && owner[i + 2].map(|o| o.0) != Some(wa);
+                    if entry {
+                        zero(&mut grows, wa);
+                    }
+                    if exit {
+                        zero(&mut grows, wa + 1);
+                    }
+                    if !entry && !exit {
+                        zero(&mut wgrow, wa);
+                    }
+                }
+                // a tangent segment into wrap `wb` (or the goal)
+                (_, b) => zero(&mut grows, b.map(|o| o.0).unwrap_or(n)),
+            }
+        }
+        if !changed {
+            return None;
+        }
+    }
+    None
 }
 
 fn rules<const D: usize>() -> &'static Rules<D> {
@@ -439,6 +533,54 @@ pub fn hevc_report<const D: usize>(
                 path = Some(p);
             } else {
                 report.certify_failures += bad;
+            }
+        }
+    }
+    report.exact_length = f64::NAN;
+    if let (Some(p), Some(cs), true) = (&path, &lat.convex, D == 2 && w.is_length_only()) {
+        let g2 = (g as &dyn Any).downcast_ref::<Grid<2>>().expect("2D grid");
+        let to2 = |u: &[f64; D]| [u[0], u[D - 1]];
+        let upper = polyline_length(p);
+        let mut es = exact::ExactStats::default();
+        let found = EXACT.with(|c| {
+            exact::exact_route(
+                g2,
+                cs,
+                delta,
+                to2(&q.start),
+                to2(&q.goal),
+                upper,
+                &budget,
+                &mut c.borrow_mut(),
+                &mut es,
+            )
+        })?;
+        report.exact_expanded = es.expanded;
+        report.exact_los = es.los;
+        stats.los_checks += es.los;
+        match found {
+            Some(route) if route.length < upper * (1.0 - 1e-12) => {
+                if let Some(poly) = certified_polyline(g2, &route, &mut stats) {
+                    if polyline_length(&poly) < upper {
+                        report.exact = true;
+                        report.exact_length = route.length;
+                        path = Some(
+                            poly.iter()
+                                .map(|u| {
+                                    let mut v = [0.0; D];
+                                    v[0] = u[0];
+                                    v[D - 1] = u[1];
+                                    v
+                                })
+                                .collect(),
+                        );
+                    }
+                }
+            }
+            _ => {
+                // No route shorter than the jump-point path: it is optimal.
+                report.exact = true;
+                report.exact_length = upper;
             }
         }
     }

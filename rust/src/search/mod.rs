@@ -4,12 +4,15 @@
 //!
 //! * [`astar`]: 8-connected (26 in 3D) A* over cell centres, MovingAI rules.
 //! * [`theta`]: Theta* and Lazy Theta* over the same graph, any-angle parents.
+//! * [`hevc`]: the paper's planner; exact any-angle optimum for length-only weights.
+//! * [`visgraph`], [`tangent`]: exact references (Δ = 0; every Δ ≥ 0), 2D.
 
 pub mod astar;
 pub mod graph;
 pub mod heap;
 pub mod hevc;
 pub mod hybrid_astar;
+pub mod tangent;
 pub mod theta;
 pub mod visgraph;
 

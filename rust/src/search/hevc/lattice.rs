@@ -74,6 +74,9 @@ pub struct Lattice<const D: usize> {
     /// over y per x, `corner_words` words each.
     pub(super) corners: Vec<u64>,
     pub(super) corner_words: usize,
+    /// 2D: the convex corners with their bucket index, for the exact
+    /// length-only search.
+    pub(super) convex: Option<crate::search::tangent::Corners>,
     /// Set when the lattice could not be built (too large).
     pub(super) error: Option<String>,
     /// Seconds spent in `build`.
@@ -271,6 +274,7 @@ impl<const D: usize> Lattice<D> {
             col_words: 0,
             corners: Vec::new(),
             corner_words: 0,
+            convex: None,
             error: None,
             build_s: 0.0,
         };
@@ -308,6 +312,10 @@ impl<const D: usize> Lattice<D> {
         if D == 2 {
             lat.build_scan_bitsets();
             lat.build_corners(g);
+            let g2 = (g as &dyn std::any::Any)
+                .downcast_ref::<Grid<2>>()
+                .expect("2D grid");
+            lat.convex = Some(crate::search::tangent::Corners::of(g2));
         }
         lat.build_s = t0.elapsed().as_secs_f64();
         lat
