@@ -32,6 +32,8 @@ fn main() {
     let (mut t_h, mut t_r, mut t_b) = (0.0, 0.0, 0.0);
     let mut ws = Workspace::new();
     let mut times = Vec::new();
+    let mut times_old = Vec::new();
+    let mut t_old = 0.0;
     for name in names.iter().take(max_maps) {
         let g = parse_map(
             &std::fs::read_to_string(format!("{dir}/{name}")).unwrap(),
@@ -65,11 +67,20 @@ fn main() {
                 tangent_route(&g, tg.as_ref().unwrap(), &q).map(|r| r.length)
             };
             t_r += t0.elapsed().as_secs_f64();
+            // Baseline in the same run: the jump-point search alone (a turn
+            // weight of 1e-300 keeps the old code path, with the same path).
+            let mut old = Weights::length_only();
+            old.gamma = 1e-300;
+            let t0 = Instant::now();
+            let _ = hevc_report(&g, &lat, &q, &old, &mut ws);
+            let dt_old = t0.elapsed().as_secs_f64();
             let t0 = Instant::now();
             let res = hevc_report(&g, &lat, &q, &Weights::length_only(), &mut ws);
             let dt = t0.elapsed().as_secs_f64();
             t_h += dt;
+            t_old += dt_old;
             times.push(dt);
+            times_old.push(dt_old);
             match (reference, res) {
                 (Ok(l), Ok((p, rep))) => {
                     n += 1;
@@ -109,6 +120,14 @@ fn main() {
         eprintln!("{name}: {nm} queries, lattice {tl:.3}s");
     }
     times.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    times_old.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    println!(
+        "jump-point search alone (baseline, same run): total {:.3}s, median {:.3} ms; exact/baseline: total {:.2}x, median {:.2}x",
+        t_old,
+        times_old.get(times_old.len() / 2).copied().unwrap_or(0.0) * 1e3,
+        t_h / t_old.max(1e-12),
+        times.get(times.len() / 2).copied().unwrap_or(0.0) / times_old.get(times_old.len() / 2).copied().unwrap_or(1.0)
+    );
     println!(
         "delta {delta}: {n} queries, {bad} bad, mean ratio {:.7}, max {:.7}; hevc total {:.3}s (median {:.3} ms), reference queries {:.3}s, reference builds {:.3}s",
         sum / n.max(1) as f64,

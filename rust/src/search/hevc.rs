@@ -292,71 +292,23 @@ fn polyline_length<const D: usize>(p: &[[f64; D]]) -> f64 {
     p.windows(2).map(|w| dist(&w[0], &w[1])).sum()
 }
 
-/// The route's polyline ([`tangent::Route::polyline`]), certified segment
-/// by segment. Rounding can put a computed tangent segment a hair inside
-/// its circle, so the polyline is drawn around circles grown by 1e-9
-/// cells; a tangent whose segment then fails (it runs exactly Δ from some
-/// other obstacle: a pinch or a corridor exactly 2Δ wide) is redrawn at the
-/// exact radius, where such tangents are axis-aligned and exact. At Δ = 0
-/// the corners are exact and nothing changes.
+/// The route's polyline ([`tangent::Route::polyline`], circles grown by
+/// 1e-9 cells except along axis-aligned tangents), certified segment by
+/// segment; `None` if a segment fails.
 fn certified_polyline(
     g: &Grid<2>,
     route: &tangent::Route,
     stats: &mut Stats,
 ) -> Option<Vec<[f64; 2]>> {
     let r = route.r;
-    let n = route.wraps.len();
-    let budget = EXACT_TOL * route.length / n.max(1) as f64;
+    let budget = EXACT_TOL * route.length / route.wraps.len().max(1) as f64;
     let grow = if r > 0.0 { 1e-9 * r.max(1.0) } else { 0.0 };
-    let mut grows = vec![grow; n + 1];
-    let mut wgrow = vec![grow; n];
-    for _round in 0..4 {
-        let (p, owner) = route.polyline(budget, &grows, &wgrow);
-        let bad: Vec<usize> = (0..p.len() - 1)
-            .filter(|&i| {
-                stats.los_checks += 1;
-                !line_of_sight(g, &p[i], &p[i + 1], r)
-            })
-            .collect();
-        if bad.is_empty() {
-            return Some(p);
-        }
-        if r == 0.0 {
-            return None;
-        }
-        let mut changed = false;
-        let mut zero = |v: &mut Vec<f64>, k: usize| {
-            if v[k] > 0.0 {
-                v[k] = 0.0;
-                changed = true;
-            }
-        };
-        for i in bad {
-            match (owner[i], owner[i + 1]) {
-                // a polygon edge: from a pinned end, that end's tangent at
-                // the exact radius; else the whole polygon
-                (Some((wa, pa)), Some((wb, pb))) if wa == wb => {
-                    let entry = pa && i > 0 && owner[i - 1].map(|o| o.0) != Some(wa);
-                    let exit = pb && owner[i + 2].map(|o| o.0) != Some(wa);
-                    if entry {
-                        zero(&mut grows, wa);
-                    }
-                    if exit {
-                        zero(&mut grows, wa + 1);
-                    }
-                    if !entry && !exit {
-                        zero(&mut wgrow, wa);
-                    }
-                }
-                // a tangent segment into wrap `wb` (or the goal)
-                (_, b) => zero(&mut grows, b.map(|o| o.0).unwrap_or(n)),
-            }
-        }
-        if !changed {
-            return None;
-        }
-    }
-    None
+    let (p, _) = route.polyline(budget, grow);
+    let bad = (0..p.len() - 1).find(|&i| {
+        stats.los_checks += 1;
+        !line_of_sight(g, &p[i], &p[i + 1], r)
+    });
+    bad.is_none().then_some(p)
 }
 
 fn rules<const D: usize>() -> &'static Rules<D> {
@@ -462,6 +414,13 @@ pub fn hevc_report<const D: usize>(
     };
     stats.los_checks += 1;
     if q.start == q.goal || line_of_sight(g, &q.start, &q.goal, delta) {
+        // A straight segment is the shortest path of all.
+        report.exact = w.is_length_only();
+        report.exact_length = if report.exact {
+            dist(&q.start, &q.goal)
+        } else {
+            f64::NAN
+        };
         return finish(vec![q.start, q.goal], stats, report);
     }
     let seeds = endpoint_nodes(g, lat, &q.start, delta, &mut stats);

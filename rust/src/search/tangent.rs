@@ -390,10 +390,6 @@ fn cone_box_dist(u0: [f64; 2], u1: [f64; 2], lo: [f64; 2], hi: [f64; 2]) -> f64 
     best
 }
 
-/// The wrap a polyline vertex belongs to, and whether it lies on a tangent
-/// line of the route (`None` for the start and the goal).
-pub type Owner = Option<(usize, bool)>;
-
 /// A valid bitangent: (corner, sense, direction) at both ends, and its length.
 type Seg = (u32, i8, [f64; 2], u32, i8, [f64; 2], f64);
 
@@ -442,54 +438,45 @@ impl Route {
         len + dist(&prev, &self.goal)
     }
 
-    /// A polyline that follows the route around circles of radius
-    /// `r + wgrow[i]` for wrap `i` (a growth keeps rounding from putting a
-    /// segment inside its circle), tangent `i` (into wrap `i`; the last one
-    /// into the goal) computed at radius `r + grows[i]`, each arc replaced by the circumscribed polygon
-    /// of `k` tangent pieces (`k` the smallest power of two whose excess
-    /// over the arc is ≤ `budget` cells), and for each vertex the index of
-    /// the wrap it belongs to and whether it lies on a tangent line of the
-    /// route (`None` for the start and the goal). A tangent that does not
-    /// exist at the grown radius is a pinch (two circles exactly 2Δ apart):
-    /// it keeps radius Δ, where the first and last vertex of a polygon are
-    /// put exactly on the entry and exit tangent lines (exact for
-    /// axis-aligned tangents, which is what lets a path pass a pinch whose
-    /// clearance is exactly Δ). At Δ = 0 the vertices are the corners.
-    pub fn polyline(
-        &self,
-        budget: f64,
-        grows: &[f64],
-        wgrow: &[f64],
-    ) -> (Vec<[f64; 2]>, Vec<Owner>) {
+    /// A polyline that follows the route around circles grown by `grow`
+    /// cells (so that rounding cannot put a segment inside its circle),
+    /// each arc replaced by the circumscribed polygon of `k` tangent pieces
+    /// (`k` the smallest power of two whose excess over the arc is ≤
+    /// `budget` cells), and for each vertex the index of the wrap it
+    /// belongs to (`None` for the start and the goal). Axis-aligned tangents
+    /// keep the exact radius Δ: they are exact in floating point, and they
+    /// are the ones that can run exactly Δ from another obstacle (a pinch or
+    /// a corridor exactly 2Δ wide between lattice corners and edges), where
+    /// any growth would block the path. A polygon's first and last vertex
+    /// lie exactly on its entry and exit tangent lines (a one-piece polygon:
+    /// their intersection). At Δ = 0 the vertices are the corners.
+    pub fn polyline(&self, budget: f64, grow: f64) -> (Vec<[f64; 2]>, Vec<Option<usize>>) {
         let r = self.r;
         let n = self.wraps.len();
+        let axis = |u: [f64; 2]| u[0] == 0.0 || u[1] == 0.0;
         // Entry/exit directions and the radius of their tangent lines.
         let mut uin: Vec<([f64; 2], f64)> = self.wraps.iter().map(|w| (w.u_in, r)).collect();
         let mut uout: Vec<([f64; 2], f64)> = self.wraps.iter().map(|w| (w.u_out, r)).collect();
-        if r > 0.0 {
-            for i in 0..=n.min(grows.len().saturating_sub(1)) {
-                let gi = grows[i];
-                if gi <= 0.0 || n == 0 {
-                    continue;
-                }
-                let ri = r + gi;
+        if r > 0.0 && grow > 0.0 && n > 0 {
+            let ri = r + grow;
+            for i in 0..=n {
                 if i == 0 {
                     let w = &self.wraps[0];
-                    if dist(&self.start, &w.c) > ri {
+                    if !axis(w.u_in) && dist(&self.start, &w.c) > ri {
                         if let Some(u) = tangent_from_point(self.start, w.c, ri, w.s) {
                             uin[0] = (u, ri);
                         }
                     }
                 } else if i == n {
                     let w = &self.wraps[n - 1];
-                    if dist(&self.goal, &w.c) > ri {
+                    if !axis(w.u_out) && dist(&self.goal, &w.c) > ri {
                         if let Some(u) = tangent_to_point(w.c, ri, w.s, self.goal) {
                             uout[n - 1] = (u, ri);
                         }
                     }
                 } else {
                     let (a, b) = (&self.wraps[i - 1], &self.wraps[i]);
-                    if a.s == b.s || dist(&a.c, &b.c) > 2.0 * ri {
+                    if !axis(a.u_out) && (a.s == b.s || dist(&a.c, &b.c) > 2.0 * ri) {
                         if let Some((ua, ub)) = bitangent(a.c, a.s, b.c, b.s, ri) {
                             uout[i - 1] = (ua, ri);
                             uin[i] = (ub, ri);
@@ -498,6 +485,7 @@ impl Route {
                 }
             }
         }
+        let rg = r + grow;
         let mut out = vec![self.start];
         let mut owner = vec![None];
         for (wi, w) in self.wraps.iter().enumerate() {
@@ -511,36 +499,42 @@ impl Route {
                 };
                 if out.last() != Some(&p) {
                     out.push(p);
-                    owner.push(Some((wi, true)));
+                    owner.push(Some(wi));
                 }
                 continue;
             }
             let mut k = 1usize;
             while k < 4096 {
                 let h = phi / (2.0 * k as f64);
-                if (r + wgrow[wi]) * (2.0 * k as f64 * h.tan() - phi) <= budget {
+                if rg * (2.0 * k as f64 * h.tan() - phi) <= budget {
                     break;
                 }
                 k *= 2;
             }
             let h = phi / (2.0 * k as f64);
-            let rv = (r + wgrow[wi]) / h.cos();
+            let rv = rg / h.cos();
             let a0 = ui[1].atan2(ui[0]);
             let s = w.s as f64;
             let first = out.len();
             for i in 0..k {
                 let a = a0 + s * (2 * i + 1) as f64 * h;
                 out.push([w.c[0] + rv * a.cos(), w.c[1] + rv * a.sin()]);
-                owner.push(Some((wi, false)));
+                owner.push(Some(wi));
             }
-            if k >= 2 {
+            if k == 1 {
+                // the intersection of the entry and exit tangent lines
+                // (x − c)·u_i = r_i, (x − c)·u_o = r_o
+                let det = cross(ui, uo);
+                let x = (ri * uo[1] - ro * ui[1]) / det;
+                let y = (ui[0] * ro - uo[0] * ri) / det;
+                out[first] = [w.c[0] + x, w.c[1] + y];
+            } else {
                 for (idx, u, rr) in [(first, ui, ri), (out.len() - 1, uo, ro)] {
                     let t = on_circle(w.c, rr, u);
                     let tau = [-s * u[1], s * u[0]];
                     let v = out[idx];
                     let l = (v[0] - t[0]) * tau[0] + (v[1] - t[1]) * tau[1];
                     out[idx] = [t[0] + l * tau[0], t[1] + l * tau[1]];
-                    owner[idx] = Some((wi, true));
                 }
             }
         }
@@ -969,4 +963,217 @@ pub fn tangent_route(g: &Grid<2>, tg: &TangentGraph, q: &Query<2>) -> Result<Rou
         g.to_world(&q.start),
         r * g.resolution()
     )))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::clearance::segment_clearance;
+    use crate::search::visgraph::{visgraph, VisGraph};
+    use crate::search::Workspace;
+    use crate::testutil::{grid_from_rows, lcg};
+
+    fn random_grid(seed: u64, w: usize, h: usize, fill: f64) -> Grid<2> {
+        let mut st = seed;
+        let occ: Vec<bool> = (0..w * h).map(|_| lcg(&mut st) < fill).collect();
+        Grid::new(occ, [w, h], 1.0, [0.0, 0.0]).unwrap()
+    }
+
+    #[test]
+    fn tangents_touch_their_circles_in_their_sense() {
+        let mut st = 7u64;
+        for _ in 0..2000 {
+            let c = [lcg(&mut st) * 10.0, lcg(&mut st) * 10.0];
+            let p = [lcg(&mut st) * 10.0, lcg(&mut st) * 10.0];
+            let r = lcg(&mut st) * 2.0;
+            for s in [1i8, -1] {
+                let Some(u) = tangent_from_point(p, c, r, s) else {
+                    assert!(dist(&p, &c) < r * (1.0 + 1e-9));
+                    continue;
+                };
+                let t = on_circle(c, r, u);
+                let d = [t[0] - p[0], t[1] - p[1]];
+                // radius ⟂ segment; travel direction = s·perp(u)
+                assert!(dot(u, d).abs() < 1e-9 * (1.0 + dot(d, d).sqrt()));
+                assert!(dot(d, perp(u)) * s as f64 >= -1e-12);
+                let v = tangent_to_point(c, r, s, p).unwrap();
+                let t2 = on_circle(c, r, v);
+                let d2 = [p[0] - t2[0], p[1] - t2[1]];
+                assert!(dot(v, d2).abs() < 1e-9 * (1.0 + dot(d2, d2).sqrt()));
+                assert!(dot(d2, perp(v)) * s as f64 >= -1e-12);
+            }
+            let b = [lcg(&mut st) * 10.0, lcg(&mut st) * 10.0];
+            for (sa, sb) in [(1i8, 1i8), (1, -1), (-1, 1), (-1, -1)] {
+                if let Some((ua, ub)) = bitangent(c, sa, b, sb, r) {
+                    let (ta, tb) = (on_circle(c, r, ua), on_circle(b, r, ub));
+                    let d = [tb[0] - ta[0], tb[1] - ta[1]];
+                    let l = dot(d, d).sqrt();
+                    assert!(
+                        dot(ua, d).abs() < 1e-9 * (1.0 + l) && dot(ub, d).abs() < 1e-9 * (1.0 + l)
+                    );
+                    assert!(
+                        dot(d, perp(ua)) * sa as f64 >= -1e-9
+                            && dot(d, perp(ub)) * sb as f64 >= -1e-9
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn arc_clear_agrees_with_dense_samples() {
+        let mut st = 11u64;
+        let (mut yes, mut no) = (0, 0);
+        for seed in 0..30u64 {
+            let g = random_grid(seed, 24, 24, 0.15);
+            let cs = Corners::of(&g);
+            for i in 0..cs.len() {
+                let (c, q) = (cs.pos[i], cs.quad[i]);
+                let r = 0.3 + 2.0 * lcg(&mut st);
+                let a0 = (lcg(&mut st) * 0.5) * std::f64::consts::FRAC_PI_2;
+                let a1 = a0 + lcg(&mut st) * (std::f64::consts::FRAC_PI_2 - a0);
+                // directions in the sector −q, by angle from its first axis
+                let dir = |a: f64| [-(q[0] as f64) * a.cos(), -(q[1] as f64) * a.sin()];
+                let (ua, ub) = (dir(a0), dir(a1));
+                let clear = arc_clear(&g, c, q, r, ua, ub);
+                let mut min_d = f64::INFINITY;
+                for k in 0..=400 {
+                    let a = a0 + (a1 - a0) * k as f64 / 400.0;
+                    min_d = min_d.min(point_clearance(&g, &on_circle(c, r, dir(a)), r + 1.0).0);
+                }
+                if clear {
+                    yes += 1;
+                    assert!(min_d >= r - 1e-9, "arc said clear but D = {min_d} < {r}");
+                } else {
+                    no += 1;
+                    // the violation may sit between samples: allow the
+                    // sampling gap (the arc moves ≤ r·Δθ between samples)
+                    assert!(
+                        min_d < r + r * (a1 - a0) / 400.0 + 1e-9,
+                        "arc said blocked but D = {min_d} ≥ {r}"
+                    );
+                }
+            }
+        }
+        assert!(yes > 100 && no > 100, "{yes} clear, {no} blocked");
+    }
+
+    #[test]
+    fn reference_at_zero_equals_visgraph() {
+        let mut ws = Workspace::new();
+        let mut st = 3u64;
+        let mut n = 0;
+        for seed in 0..20u64 {
+            let g = random_grid(100 + seed, 40, 30, 0.2);
+            let vg = VisGraph::build(&g);
+            let tg = TangentGraph::build(&g, 0.0).unwrap();
+            for _ in 0..20 {
+                let p = [
+                    (lcg(&mut st) * 40.0).floor() + 0.5,
+                    (lcg(&mut st) * 30.0).floor() + 0.5,
+                ];
+                let q2 = [
+                    (lcg(&mut st) * 40.0).floor() + 0.5,
+                    (lcg(&mut st) * 30.0).floor() + 0.5,
+                ];
+                let q = Query {
+                    start: p,
+                    goal: q2,
+                    delta: 0.0,
+                    limits: Default::default(),
+                };
+                match (visgraph(&g, &vg, &q, &mut ws), tangent_route(&g, &tg, &q)) {
+                    (Ok(a), Ok(b)) => {
+                        n += 1;
+                        assert!(
+                            (a.length() - b.length).abs() <= 1e-9 * a.length(),
+                            "{} vs {}",
+                            a.length(),
+                            b.length
+                        );
+                        assert!((b.measured_length() - b.length).abs() <= 1e-9 * b.length);
+                    }
+                    (Err(_), Err(_)) => {}
+                    (a, b) => panic!(
+                        "visgraph {:?} vs tangent graph {:?}",
+                        a.map(|_| ()),
+                        b.map(|_| ())
+                    ),
+                }
+            }
+        }
+        assert!(n > 150, "{n}");
+    }
+
+    #[test]
+    fn reference_is_never_longer_than_a_certified_path_and_its_route_is_safe() {
+        // Any Δ-safe path (here: A*'s, certified) bounds the optimum from
+        // above; the route itself keeps Δ up to the tolerance on its segments.
+        let mut ws = Workspace::new();
+        let mut st = 5u64;
+        let mut n = 0;
+        for seed in 0..12u64 {
+            let g = random_grid(200 + seed, 40, 30, 0.12);
+            for &delta in &[0.5, 1.0, 1.5] {
+                let tg = TangentGraph::build(&g, delta).unwrap();
+                for _ in 0..15 {
+                    let p = [
+                        (lcg(&mut st) * 40.0).floor() + 0.5,
+                        (lcg(&mut st) * 30.0).floor() + 0.5,
+                    ];
+                    let q2 = [
+                        (lcg(&mut st) * 40.0).floor() + 0.5,
+                        (lcg(&mut st) * 30.0).floor() + 0.5,
+                    ];
+                    let q = Query {
+                        start: p,
+                        goal: q2,
+                        delta,
+                        limits: Default::default(),
+                    };
+                    let Ok(a) = crate::search::astar::astar(&g, &q, &mut ws) else {
+                        continue;
+                    };
+                    let b = tangent_route(&g, &tg, &q).expect("A* found a path");
+                    n += 1;
+                    assert!(
+                        b.length <= a.length() + 1e-9,
+                        "{} > A* {}",
+                        b.length,
+                        a.length()
+                    );
+                    let mut prev = b.start;
+                    for w in &b.wraps {
+                        let t = on_circle(w.c, delta, w.u_in);
+                        assert!(segment_clearance(&g, &prev, &t) >= delta - 1e-7);
+                        prev = on_circle(w.c, delta, w.u_out);
+                    }
+                    assert!(segment_clearance(&g, &prev, &b.goal) >= delta - 1e-7);
+                }
+            }
+        }
+        assert!(n > 100, "{n}");
+    }
+
+    #[test]
+    fn a_pinch_exactly_two_delta_wide_is_passed() {
+        // A wall with a one-cell slit... at Δ = 0.5 the slit (width 1 = 2Δ)
+        // is passable exactly along its centre line.
+        let g = grid_from_rows(&[
+            "..........",
+            "..........",
+            "@@@@.@@@@@",
+            "..........",
+            "..........",
+        ]);
+        let tg = TangentGraph::build(&g, 0.5).unwrap();
+        let q = Query {
+            start: [1.5, 0.5],
+            goal: [8.5, 4.5],
+            delta: 0.5,
+            limits: Default::default(),
+        };
+        let r = tangent_route(&g, &tg, &q).unwrap();
+        assert!(r.length.is_finite() && r.length > dist(&q.start, &q.goal));
+    }
 }
