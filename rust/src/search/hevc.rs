@@ -146,6 +146,7 @@
 //!
 //! See [`Weights::default`].
 
+mod exact;
 mod jump;
 mod lattice;
 mod rules;
@@ -163,7 +164,7 @@ pub use lattice::Lattice;
 use self::jump::{Full, Jps2, JpsN, Targets};
 use self::rules::Rules;
 use self::search::{Cost, Counters, Ctx, Scratch};
-use super::{check_endpoint, dist, validate, Budget, Plan, Query, Stats, Workspace};
+use super::{check_endpoint, dist, tangent, validate, Budget, Plan, Query, Stats, Workspace};
 use crate::error::{invalid, Error, Result};
 use crate::grid::Grid;
 use crate::los::line_of_sight;
@@ -259,10 +260,55 @@ pub struct Report {
     pub raw_waypoints: usize,
     /// Final segments that failed the certified check (then the fallback ran).
     pub certify_failures: u64,
+    /// Length-only 2D queries: the returned path is the exact shortest
+    /// Δ-safe path (Δ = 0), or its certified polygonisation within
+    /// [`EXACT_TOL`] of it (Δ > 0).
+    pub exact: bool,
+    /// The exact optimum's length (cells) when `exact`, else NaN.
+    pub exact_length: f64,
+    /// States expanded by the exact search.
+    pub exact_expanded: u64,
+    /// Line-of-sight tests of the exact search.
+    pub exact_los: u64,
 }
+
+/// Relative excess over the exact optimum allowed to the polyline drawn
+/// around the Δ-circles' arcs (length-only queries at Δ > 0).
+pub const EXACT_TOL: f64 = 2e-6;
 
 thread_local! {
     static SCRATCH: RefCell<Scratch> = RefCell::new(Scratch::default());
+    static EXACT: RefCell<exact::ExactScratch> = RefCell::new(exact::ExactScratch::default());
+}
+
+impl Weights {
+    /// Whether the cost is pure length (β = γ = λ = 0).
+    pub fn is_length_only(&self) -> bool {
+        self.beta == 0.0 && self.gamma == 0.0 && self.lam == 0.0
+    }
+}
+
+fn polyline_length<const D: usize>(p: &[[f64; D]]) -> f64 {
+    p.windows(2).map(|w| dist(&w[0], &w[1])).sum()
+}
+
+/// The route's polyline ([`tangent::Route::polyline`], circles grown by
+/// 1e-9 cells except along axis-aligned tangents), certified segment by
+/// segment; `None` if a segment fails.
+fn certified_polyline(
+    g: &Grid<2>,
+    route: &tangent::Route,
+    stats: &mut Stats,
+) -> Option<Vec<[f64; 2]>> {
+    let r = route.r;
+    let budget = EXACT_TOL * route.length / route.wraps.len().max(1) as f64;
+    let grow = if r > 0.0 { 1e-9 * r.max(1.0) } else { 0.0 };
+    let (p, _) = route.polyline(budget, grow);
+    let bad = (0..p.len() - 1).find(|&i| {
+        stats.los_checks += 1;
+        !line_of_sight(g, &p[i], &p[i + 1], r)
+    });
+    bad.is_none().then_some(p)
 }
 
 fn rules<const D: usize>() -> &'static Rules<D> {
@@ -368,6 +414,13 @@ pub fn hevc_report<const D: usize>(
     };
     stats.los_checks += 1;
     if q.start == q.goal || line_of_sight(g, &q.start, &q.goal, delta) {
+        // A straight segment is the shortest path of all.
+        report.exact = w.is_length_only();
+        report.exact_length = if report.exact {
+            dist(&q.start, &q.goal)
+        } else {
+            f64::NAN
+        };
         return finish(vec![q.start, q.goal], stats, report);
     }
     let seeds = endpoint_nodes(g, lat, &q.start, delta, &mut stats);
@@ -439,6 +492,54 @@ pub fn hevc_report<const D: usize>(
                 path = Some(p);
             } else {
                 report.certify_failures += bad;
+            }
+        }
+    }
+    report.exact_length = f64::NAN;
+    if let (Some(p), Some(cs), true) = (&path, &lat.convex, D == 2 && w.is_length_only()) {
+        let g2 = (g as &dyn Any).downcast_ref::<Grid<2>>().expect("2D grid");
+        let to2 = |u: &[f64; D]| [u[0], u[D - 1]];
+        let upper = polyline_length(p);
+        let mut es = exact::ExactStats::default();
+        let found = EXACT.with(|c| {
+            exact::exact_route(
+                g2,
+                cs,
+                delta,
+                to2(&q.start),
+                to2(&q.goal),
+                upper,
+                &budget,
+                &mut c.borrow_mut(),
+                &mut es,
+            )
+        })?;
+        report.exact_expanded = es.expanded;
+        report.exact_los = es.los;
+        stats.los_checks += es.los;
+        match found {
+            Some(route) if route.length < upper * (1.0 - 1e-12) => {
+                if let Some(poly) = certified_polyline(g2, &route, &mut stats) {
+                    if polyline_length(&poly) < upper {
+                        report.exact = true;
+                        report.exact_length = route.length;
+                        path = Some(
+                            poly.iter()
+                                .map(|u| {
+                                    let mut v = [0.0; D];
+                                    v[0] = u[0];
+                                    v[D - 1] = u[1];
+                                    v
+                                })
+                                .collect(),
+                        );
+                    }
+                }
+            }
+            _ => {
+                // No route shorter than the jump-point path: it is optimal.
+                report.exact = true;
+                report.exact_length = upper;
             }
         }
     }
