@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import hevc_otpa as ho
+from arm_reference import CoalReference
 from hevc_otpa import pipeline, report
 from hevc_otpa.cli import DEMO_GOAL, main
 
@@ -24,6 +25,7 @@ PNGS = ("joints_vs_limits.png", "joint_values.png", "clearance.png", "ee_path.pn
 
 USER_SCENE = """\
 name: my cell
+allowed_contacts: [[panda_link0, table]]  # the base stands on the table
 boxes:
   - {name: table, center: [0.4, 0.0, -0.02], size: [1.2, 1.0, 0.04]}
   - {name: crate, center: [0.45, 0.25, 0.1], size: [0.15, 0.15, 0.2], rpy: [0, 0, 0.3]}
@@ -111,15 +113,16 @@ def test_report_clearance_recomputed(demo_report, demo_csv, panda):
         scene, demo_report["task"]["resolution"], pipeline.reach_bounds(panda)
     )
     assert list(grid.shape) == demo_report["task"]["grid_shape"]
-    cl = pipeline.sampled_clearance(panda, grid, demo_csv.q)
-    assert cl.min() >= delta - 1e-9
+    # the report's figure is the exact clearance at every sample
+    cl = pipeline.sampled_clearance(panda, scene, demo_csv.q)
     assert demo_report["trajectory"]["min_clearance"] == pytest.approx(cl.min(), abs=1e-9)
     assert demo_report["trajectory"]["clearance_margin"] == pytest.approx(cl.min() - delta)
-    # the scene's own exact distance at the moving spheres (the base link's rest on the
-    # bench) is no smaller than the conservative grid's
-    c, r, link = panda.link_spheres(demo_csv.q[int(cl.argmin())])
-    moving = link > 0
-    assert (scene.clearance(c[moving]) - r[moving]).min() >= cl.min() - 1e-9
+    # independently: coal on the collision meshes, every 5th sample, keeps Δ
+    ref = CoalReference(panda, scene)
+    worst = ref.worst(demo_csv.q[::5])
+    assert worst >= delta - 1e-6
+    k = int(np.argmin(cl))
+    assert cl[k] == pytest.approx(ref.distances(demo_csv.q[k])[0], abs=2e-6)
 
 
 def test_report_limits_recomputed(demo_report, demo_csv, panda):

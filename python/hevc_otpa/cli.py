@@ -166,8 +166,8 @@ def _run_arm(robot, scene, q0, goal, kind, args, *, scene_name, scene_source, ti
     )
     t_track = time.perf_counter() - t0
     _say("[4/5] exact clearance of the planned and the executed motion ...")
-    cl = report.clearance_series(robot, traj.grid, traj.q)
-    cl_tr = report.clearance_series(robot, traj.grid, tr.q)
+    cl = report.clearance_series(robot, traj.world, traj.q)
+    cl_tr = report.clearance_series(robot, traj.world, tr.q)
     rep = report.build_report(
         robot,
         scene,

@@ -96,7 +96,13 @@ def _why(verdict: tuple, delta: float) -> str:
     if kind == "limits":
         return f"joint {a} is outside its limits"
     if kind == "collision":
-        return f"link {a} is {d:.4f} m from {b!r} (< Δ = {delta} m)"
+        hint = ""
+        if d <= 0.0:
+            hint = (
+                "; if the robot stands on it, declare the contact in the scene's "
+                f"allowed_contacts, e.g. [{a}, {b}]"
+            )
+        return f"link {a} is {d:.4f} m from {b!r} (< Δ = {delta} m){hint}"
     return f"links {a} and {b} are {d:.4f} m apart (self-collision)"
 
 
@@ -472,4 +478,5 @@ def plan_trajectory(
     traj.search_path = res.path
     traj.joint_path = Q
     traj.grid = grid
+    traj.world = world
     return traj

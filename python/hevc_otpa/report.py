@@ -61,12 +61,12 @@ def _jsonable(x: Any) -> Any:
     return x
 
 
-def clearance_series(robot: Any, grid: Any, Q: np.ndarray) -> np.ndarray:
-    """Exact sphere clearance (m) of every row of ``Q`` (T, nq) → (T,)
-    (:func:`hevc_otpa.pipeline.sampled_clearance`, capped at 0.5 m)."""
+def clearance_series(robot: Any, world: Any, Q: np.ndarray) -> np.ndarray:
+    """Exact clearance (m) of the robot's collision geometry to ``world`` at
+    every row of ``Q`` (T, nq) → (T,) (:func:`hevc_otpa.pipeline.sampled_clearance`)."""
     from .pipeline import sampled_clearance
 
-    return sampled_clearance(robot, grid, np.asarray(Q, dtype=np.float64))
+    return sampled_clearance(robot, world, np.asarray(Q, dtype=np.float64))
 
 
 def build_report(
@@ -90,13 +90,14 @@ def build_report(
 ) -> dict[str, Any]:
     """Everything the summary table shows, as a JSON-serialisable dict.
 
-    ``clearance_planned`` / ``clearance_tracked`` (T,) m: sphere clearance at
+    ``clearance_planned`` / ``clearance_tracked`` (T,) m: exact clearance at
     every trajectory / tracking sample (computed with
     :func:`clearance_series` when omitted). Non-finite numbers become ``None``.
     """
     delta = float(clearance)
     grid = traj.grid
-    cl = clearance_series(robot, grid, traj.q) if clearance_planned is None else clearance_planned
+    world = getattr(traj, "world", grid)
+    cl = clearance_series(robot, world, traj.q) if clearance_planned is None else clearance_planned
     cl_tr = (
         clearance_series(robot, grid, tracking.q)
         if clearance_tracked is None and tracking is not None
@@ -865,7 +866,8 @@ def write_outputs(
     d.mkdir(parents=True, exist_ok=True)
     delta = float(rep["task"]["clearance"])
     grid = traj.grid
-    cl = clearance_series(robot, grid, traj.q) if clearance_planned is None else clearance_planned
+    world = getattr(traj, "world", grid)
+    cl = clearance_series(robot, world, traj.q) if clearance_planned is None else clearance_planned
     cl_tr = clearance_tracked
     if cl_tr is None and tracking is not None:
         cl_tr = clearance_series(robot, grid, tracking.q)

@@ -164,19 +164,34 @@ fn radius(m: f64, a: f64, b: f64, l: f64) -> f64 {
     t_global.max(t_local)
 }
 
-/// Certified radii at one sample; `Err` is the failure at that sample.
-fn evaluate(
-    env: &Env,
-    qa: &[f64],
-    qb: &[f64],
-    t: f64,
-    m: &Margins,
-    rt: &Rates,
+/// One segment under certification: what every sample needs.
+struct Segment<'a> {
+    env: &'a Env,
+    qa: &'a [f64],
+    qb: &'a [f64],
+    m: &'a Margins,
+    rt: Rates,
     band: f64,
+}
+
+/// Certified radii at parameter `t` into `out` (links, then self pairs);
+/// `Err` is the failure at that sample.
+fn evaluate(
+    seg: &Segment<'_>,
+    t: f64,
     s: &mut Scratch,
     q: &mut [f64],
     out: &mut [f64],
 ) -> std::result::Result<(), Failure> {
+    let Segment {
+        env,
+        qa,
+        qb,
+        m,
+        rt,
+        band,
+    } = seg;
+    let band = *band;
     for i in 0..q.len() {
         q[i] = qa[i] + t * (qb[i] - qa[i]);
     }
@@ -284,6 +299,14 @@ pub fn certify_segment(
         ));
     }
     let span = rt.dq.iter().cloned().fold(0.0, f64::max);
+    let seg = Segment {
+        env,
+        qa,
+        qb,
+        m,
+        rt,
+        band: opts.band,
+    };
     let n_items = r.links.len() + r.self_pairs.len();
     let mut q = vec![0.0; nq];
     let mut arena: Vec<f64> = Vec::with_capacity(n_items * 16);
@@ -294,19 +317,7 @@ pub fn certify_segment(
             let k = ts.len();
             ts.push(t);
             arena.resize((k + 1) * n_items, 0.0);
-            evaluate(
-                env,
-                qa,
-                qb,
-                t,
-                m,
-                &rt,
-                opts.band,
-                s,
-                &mut q,
-                &mut arena[k * n_items..],
-            )
-            .map(|_| k)
+            evaluate(&seg, t, s, &mut q, &mut arena[k * n_items..]).map(|_| k)
         };
     let fail = |f: Failure, evaluations: usize, t: f64| {
         Ok(Certificate {
@@ -384,4 +395,171 @@ pub fn certify_segment(
         evaluations: evals,
         t: 0.0,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+
+    use parry3d_f64::math::{Pose, Vector};
+
+    use super::*;
+    use crate::arm::kinematics::{Joint, JointKind, Kinematics};
+    use crate::arm::model::{Link, RobotModel};
+    use crate::arm::world::{Geometry, Obstacle, World};
+
+    /// A planar two-link arm (revolute about z) with box links of 0.5 m and
+    /// 0.4 m, a wall at x = 0.7 between y = 0.3 and 0.5.
+    fn arm_and_wall() -> Env {
+        let z = Vector::Z;
+        let kin = Kinematics::new(vec![
+            Joint {
+                parent: 0,
+                placement: Pose::IDENTITY,
+                kind: JointKind::Revolute(z),
+                q_index: 0,
+            },
+            Joint {
+                parent: 0,
+                placement: Pose::IDENTITY,
+                kind: JointKind::Revolute(z),
+                q_index: 0,
+            },
+            Joint {
+                parent: 1,
+                placement: Pose::translation(0.5, 0.0, 0.0),
+                kind: JointKind::Revolute(z),
+                q_index: 1,
+            },
+        ])
+        .unwrap();
+        let bar = |len: f64| Geometry::Cuboid {
+            half_extents: Vector::new(len / 2.0, 0.02, 0.02),
+        };
+        let links = vec![
+            Link::new(
+                "l1",
+                1,
+                &[(bar(0.5), Pose::translation(0.25, 0.0, 0.0))],
+                vec![],
+            )
+            .unwrap(),
+            Link::new(
+                "l2",
+                2,
+                &[(bar(0.4), Pose::translation(0.2, 0.0, 0.0))],
+                vec![],
+            )
+            .unwrap(),
+        ];
+        let robot = RobotModel::new(kin, links, vec![], vec![-3.0, -3.0], vec![3.0, 3.0]).unwrap();
+        let wall = Obstacle::new(
+            "wall",
+            &Geometry::Cuboid {
+                half_extents: Vector::new(0.05, 0.1, 0.5),
+            },
+            Pose::translation(0.75, 0.4, 0.0),
+        )
+        .unwrap();
+        Env::new(Arc::new(robot), Arc::new(World::new(vec![wall])), &[]).unwrap()
+    }
+
+    /// Smallest clearance over `n` samples of the segment.
+    fn sampled(env: &Env, qa: &[f64], qb: &[f64], n: usize) -> f64 {
+        let mut s = Scratch::default();
+        (0..=n)
+            .map(|k| {
+                let t = k as f64 / n as f64;
+                let q: Vec<f64> = qa.iter().zip(qb).map(|(a, b)| a + t * (b - a)).collect();
+                env.min_clearance(&q, 10.0, &mut s).0.value
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    #[test]
+    fn certificates_agree_with_dense_sampling() {
+        let env = arm_and_wall();
+        let mut s = Scratch::default();
+        let mut lcg = 12345u64;
+        let mut rnd = || {
+            lcg = lcg
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (lcg >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut certified, mut refused) = (0, 0);
+        for _ in 0..150 {
+            let qa = [rnd() * 3.0 - 1.5, rnd() * 3.0 - 1.5];
+            let qb = [qa[0] + rnd() - 0.5, qa[1] + rnd() - 0.5];
+            let delta = 0.02;
+            let m = Margins::new(delta, 0.0).unwrap();
+            let c =
+                certify_segment(&env, &qa, &qb, &m, &CertifyOptions::default(), &mut s).unwrap();
+            let worst = sampled(&env, &qa, &qb, 1500);
+            if c.safe() {
+                certified += 1;
+                assert!(
+                    worst >= delta - 1e-9,
+                    "certified but sampled {worst} < {delta}"
+                );
+            } else {
+                refused += 1;
+                if c.failure == Some(Failure::Limits) {
+                    continue;
+                }
+                // refusals are tight: the motion does come within a few mm of Δ
+                assert!(worst < delta + 0.005, "refused although {worst} m clear");
+            }
+        }
+        assert!(
+            certified > 50 && refused > 20,
+            "{certified} certified, {refused} refused"
+        );
+    }
+
+    #[test]
+    fn a_motion_through_the_wall_is_rejected_at_the_right_place() {
+        let env = arm_and_wall();
+        let mut s = Scratch::default();
+        let m = Margins::new(0.0, 0.0).unwrap();
+        // the tip sweeps from below the wall (y < 0.3) to above it (y > 0.5)
+        let c = certify_segment(
+            &env,
+            &[0.2, 0.0],
+            &[0.9, 0.0],
+            &m,
+            &CertifyOptions::default(),
+            &mut s,
+        )
+        .unwrap();
+        assert!(
+            matches!(c.failure, Some(Failure::Collision { link: 1, source: 0 })),
+            "{c:?}"
+        );
+        assert!(c.t > 0.0 && c.t < 1.0);
+        // the same motion folded away from the wall is certified
+        let c = certify_segment(
+            &env,
+            &[-0.8, 0.0],
+            &[-0.2, 0.0],
+            &m,
+            &CertifyOptions::default(),
+            &mut s,
+        )
+        .unwrap();
+        assert!(c.safe(), "{c:?}");
+    }
+
+    #[test]
+    fn limits_and_bad_input() {
+        let env = arm_and_wall();
+        let mut s = Scratch::default();
+        let m = Margins::new(0.0, 0.0).unwrap();
+        let o = CertifyOptions::default();
+        let c = certify_segment(&env, &[0.0, 0.0], &[3.5, 0.0], &m, &o, &mut s).unwrap();
+        assert_eq!(c.failure, Some(Failure::Limits));
+        assert!(certify_segment(&env, &[0.0], &[0.0, 0.0], &m, &o, &mut s).is_err());
+        assert!(certify_segment(&env, &[f64::NAN, 0.0], &[0.0, 0.0], &m, &o, &mut s).is_err());
+        assert!(Margins::new(-1.0, 0.0).is_err());
+    }
 }

@@ -149,13 +149,23 @@ impl Env {
         let n = world.obstacles().len();
         let mut mask = vec![false; robot.links.len() * (n + 1)];
         for &(l, i) in allowed {
-            let slot = if i == GRID && world.grid().is_some() { n } else { i };
+            let slot = if i == GRID && world.grid().is_some() {
+                n
+            } else {
+                i
+            };
             if l >= robot.links.len() || slot >= n + usize::from(world.grid().is_some()) {
-                return Err(invalid(format!("allowed contact ({l}, {i}) is out of range")));
+                return Err(invalid(format!(
+                    "allowed contact ({l}, {i}) is out of range"
+                )));
             }
             mask[l * (n + 1) + slot] = true;
         }
-        Ok(Self { robot, world, allowed: mask })
+        Ok(Self {
+            robot,
+            world,
+            allowed: mask,
+        })
     }
 
     #[inline]

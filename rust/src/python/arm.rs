@@ -616,7 +616,12 @@ impl CoreEnv {
             let source = match i {
                 -2 => GRID,
                 i if i >= 0 => i as usize,
-                _ => return Err(bad(py, format!("allowed contact ({l}, {i}): bad obstacle index"))),
+                _ => {
+                    return Err(bad(
+                        py,
+                        format!("allowed contact ({l}, {i}): bad obstacle index"),
+                    ))
+                }
             };
             pairs.push((l, source));
         }
@@ -744,8 +749,12 @@ impl CoreEnv {
             g.extend(b);
         }
         Ok((
-            numpy::ndarray::Array2::from_shape_vec((t, nl), d).expect("shape").into_pyarray(py),
-            numpy::ndarray::Array3::from_shape_vec((t, nl, nq), g).expect("shape").into_pyarray(py),
+            numpy::ndarray::Array2::from_shape_vec((t, nl), d)
+                .expect("shape")
+                .into_pyarray(py),
+            numpy::ndarray::Array3::from_shape_vec((t, nl, nq), g)
+                .expect("shape")
+                .into_pyarray(py),
         ))
     }
 
