@@ -42,6 +42,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 import hevc_otpa as ho  # noqa: E402
 from arm_reference import CoalReference  # noqa: E402
 from hevc_otpa import motionbenchmaker as mbm  # noqa: E402
+from hevc_otpa.pipeline import reach_bounds  # noqa: E402
 
 SCENE = Path(__file__).resolve().parents[1] / "examples" / "scenes" / "lab_bench.yaml"
 
@@ -136,7 +137,7 @@ def config_checks(robot, n, rng):
 
 def segments(robot_panda, n, rng):
     scene = ho.Scene.load(SCENE)
-    grid = scene.to_grid(0.02, bounds=ho.pipeline.reach_bounds(robot_panda))
+    grid = scene.to_grid(0.02, bounds=reach_bounds(robot_panda))
     gworld = ho.World.from_grid(grid, allowed_contacts=[("panda_link0", "grid")])
     chk = robot_panda._collision()
     rows = []
@@ -287,10 +288,11 @@ def main() -> None:
     }
     if args.validate:
         res["validation"] = validate(robot, panda, args.validate, rng)
-    print(json.dumps(res, indent=2))
+    text = json.dumps(res, indent=2, default=float)
+    print(text)
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
-        (args.out / "collision_core.json").write_text(json.dumps(res, indent=2))
+        (args.out / "collision_core.json").write_text(text)
 
 
 if __name__ == "__main__":

@@ -66,8 +66,6 @@ class CoalReference:
         s = d[self.self_pairs].min() if self.self_pairs else math.inf
         return float(w), float(s)
 
-
-
     def worst(self, Q, delta=0.0):
         """Smallest world distance over the rows of Q (m)."""
         return min(self.distances(q)[0] for q in Q)

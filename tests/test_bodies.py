@@ -6,15 +6,13 @@ from __future__ import annotations
 
 import math
 
-import coal
 import numpy as np
 import pinocchio as pin
 import pytest
 
 import hevc_otpa as ho
-from hevc_otpa import motionbenchmaker as mbm
-
 from arm_reference import CoalReference
+from hevc_otpa import motionbenchmaker as mbm
 
 TREE_URDF = """<?xml version="1.0"?>
 <robot name="tree">

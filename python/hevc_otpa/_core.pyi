@@ -81,3 +81,123 @@ def rasterize_scene(
     meshes: list[tuple[npt.NDArray[np.float64], npt.NDArray[np.int64], bool]],
 ) -> npt.NDArray[np.bool_]:
     """(nx, ny, nz) conservative occupancy of the scene's primitives."""
+
+# ---------------------------------------------------------------- the arm core
+Matrix4 = npt.NDArray[np.float64]  # (4, 4) homogeneous transform
+GeometrySpec = tuple[str, list[float], npt.NDArray[np.float64] | None, npt.NDArray[np.int64] | None]
+
+class CoreWorld:
+    """Exact signed distances to posed primitives, meshes and an optional 3D grid."""
+
+    def __init__(
+        self,
+        obstacles: list[
+            tuple[
+                str,
+                str,
+                list[float],
+                Matrix4,
+                npt.NDArray[np.float64] | None,
+                npt.NDArray[np.int64] | None,
+            ]
+        ],
+        grid: CoreGrid | None = None,
+    ) -> None: ...
+    @property
+    def names(self) -> list[str]: ...
+    @property
+    def has_grid(self) -> bool: ...
+    def distance(
+        self, points: npt.NDArray[np.float64], cap: float = ...
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.int64]]:
+        """(signed distance (N,), nearest obstacle points (N, 3), obstacle index (N,))."""
+
+class CoreRobot:
+    """Kinematics, link geometry and covering spheres, self pairs, limits."""
+
+    def __init__(
+        self,
+        parents: list[int],
+        placements: npt.NDArray[np.float64],
+        kinds: list[str],
+        axes: npt.NDArray[np.float64],
+        q_index: list[int],
+        links: list[
+            tuple[
+                str,
+                int,
+                list[
+                    tuple[
+                        str,
+                        list[float],
+                        Matrix4,
+                        npt.NDArray[np.float64] | None,
+                        npt.NDArray[np.int64] | None,
+                    ]
+                ],
+                npt.NDArray[np.float64],
+            ]
+        ],
+        self_pairs: list[tuple[int, int]],
+        lower: list[float],
+        upper: list[float],
+        frames: list[tuple[int, Matrix4]],
+    ) -> None: ...
+    @property
+    def nq(self) -> int: ...
+    @property
+    def link_names(self) -> list[str]: ...
+    def joint_placements(self, q: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]: ...
+    def frame_placements(self, q: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]: ...
+    def rho(self) -> npt.NDArray[np.float64]: ...
+    def link_bounds(self) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+
+class CoreEnv:
+    """A robot in a world with its allowed contacts: checks and certificates."""
+
+    def __init__(
+        self, robot: CoreRobot, world: CoreWorld, allowed: list[tuple[int, int]] = ...
+    ) -> None: ...
+    @property
+    def self_pairs(self) -> list[tuple[int, int]]: ...
+    def check(
+        self, q: npt.NDArray[np.float64], clearance: float = 0.0, self_clearance: float = 0.0
+    ) -> tuple[str, int, int, float]: ...
+    def check_many(
+        self, qs: npt.NDArray[np.float64], clearance: float = 0.0, self_clearance: float = 0.0
+    ) -> npt.NDArray[np.bool_]: ...
+    def link_clearances(
+        self, q: npt.NDArray[np.float64], cap: float = 1.0
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+    def link_clearances_many(
+        self, qs: npt.NDArray[np.float64], cap: float = 1.0
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+    def clearance(
+        self, q: npt.NDArray[np.float64], cap: float = 1.0
+    ) -> tuple[float, npt.NDArray[np.float64], int]: ...
+    def clearance_many(
+        self, qs: npt.NDArray[np.float64], cap: float = 1.0
+    ) -> npt.NDArray[np.float64]: ...
+    def pair_clearances(
+        self, q: npt.NDArray[np.float64], cap: float = 1.0
+    ) -> npt.NDArray[np.float64]: ...
+    def certify(
+        self,
+        q_a: npt.NDArray[np.float64],
+        q_b: npt.NDArray[np.float64],
+        clearance: float = 0.0,
+        self_clearance: float = 0.0,
+        min_step: float = 1e-4,
+        max_evaluations: int = 20000,
+        band: float = 0.01,
+    ) -> tuple[bool, str, int, int, int, float]: ...
+    def certify_many(
+        self,
+        qa: npt.NDArray[np.float64],
+        qb: npt.NDArray[np.float64],
+        clearance: float = 0.0,
+        self_clearance: float = 0.0,
+        min_step: float = 1e-4,
+        max_evaluations: int = 20000,
+        band: float = 0.01,
+    ) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.uint64]]: ...

@@ -215,6 +215,17 @@ def _as_vector(x: Any, n: int, name: str) -> np.ndarray:
 # --------------------------------------------------------------------------
 
 
+def _q(x: Any) -> np.ndarray:
+    """``x`` as a float64 array for the core, which checks its length and finiteness."""
+    try:
+        a = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(f"a configuration must be numeric, got {type(x).__name__}") from exc
+    if a.ndim != 1:
+        raise InvalidInputError(f"a configuration must be a 1-D array, got shape {a.shape}")
+    return a
+
+
 def _as_rows(Q: Any, n: int) -> np.ndarray:
     """Q as a C-contiguous (N, n) float64 array."""
     try:
@@ -1078,6 +1089,9 @@ class Robot:
     def collision_env(self, world: Any) -> Any:
         """The core's check object (``_core.CoreEnv``) for ``world`` (a
         ``Scene``, ``OccupancyGrid``, ``World`` or None), cached per world."""
+        last = self.__dict__.get("_last_env")
+        if last is not None and last[0] is world:  # the common case: one world, many checks
+            return last[1]
         from .world import as_world
 
         w = as_world(world)
@@ -1091,6 +1105,7 @@ class Robot:
                 self.collision_core, w._core, w.allowed_indices(self.collision_links)
             )
             envs[w] = env
+        self._last_env = (world, env)
         return env
 
     def motion_bounds(self) -> np.ndarray:
@@ -1159,9 +1174,8 @@ class Robot:
         configuration whose exact clearances exceed the margins by 1e-9 m is
         accepted. ``self_margin`` is the former name of ``self_clearance``.
         """
-        qa = _as_vector(q, self.nq, "q")
         sm = self_clearance if self_margin is None else self_margin
-        kind = self.collision_env(world).check(qa, float(clearance), float(sm))[0]
+        kind = self.collision_env(world).check(_q(q), float(clearance), float(sm))[0]
         return kind == "safe"
 
     def check(
@@ -1213,7 +1227,7 @@ class Robot:
         self_margin: float | None = None,
         min_step: float = 1e-4,
         max_evaluations: int = 20000,
-        band: float = 0.02,
+        band: float = 0.01,
     ) -> Any:
         """Certify every configuration of ``q_a → q_b`` (a ``SegmentCertificate``).
 
@@ -1229,11 +1243,15 @@ class Robot:
         """
         from .collision import SegmentCertificate
 
-        qa = _as_vector(q_a, self.nq, "q_a")
-        qb = _as_vector(q_b, self.nq, "q_b")
         sm = self_clearance if self_margin is None else self_margin
         safe, why, _, _, evals, t = self.collision_env(world).certify(
-            qa, qb, float(clearance), float(sm), float(min_step), int(max_evaluations), float(band)
+            _q(q_a),
+            _q(q_b),
+            float(clearance),
+            float(sm),
+            float(min_step),
+            int(max_evaluations),
+            float(band),
         )
         return SegmentCertificate(bool(safe), str(why), int(evals), None if safe else float(t))
 
@@ -1247,7 +1265,7 @@ class Robot:
         self_clearance: float = 0.0,
         min_step: float = 1e-4,
         max_evaluations: int = 20000,
-        band: float = 0.02,
+        band: float = 0.01,
     ) -> np.ndarray:
         """:meth:`segment_is_safe` (N,) for the segments ``QA[k] → QB[k]``, in parallel."""
         safe, _ = self.collision_env(world).certify_many(

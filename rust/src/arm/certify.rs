@@ -243,7 +243,7 @@ fn evaluate(
     }
     let nl = r.links.len();
     for k in 0..r.self_pairs.len() {
-        let d = env.pair_bound(k, s, m.self_ + rt.pair[k], m.self_ + band);
+        let d = env.pair_bound(k, s, m.self_ + rt.pair[k], m.self_);
         if d < m.self_ {
             let (a, b) = r.self_pairs[k];
             return Err(Failure::SelfCollision { a, b });

@@ -196,11 +196,16 @@ impl Env {
             // 1. the link's ball (compare before subtracting the radius: the
             // rounding of (cap + r) - r must not turn "far" into "near")
             let cap_b = best.value + br + GAP_SLACK;
-            let nb = self.world.source_nearest(i, bc, cap_b);
-            if nb.distance >= cap_b {
+            let cheap = self.world.source_lower(i, bc, cap_b);
+            if cheap >= cap_b {
                 continue;
             }
-            let mut lb = Bound::sphere(i, bc, br, &nb);
+            // the ball's bound: exact for obstacles (cheap already), the EDT's for the grid
+            let mut lb = Bound {
+                value: cheap - br - GAP_SLACK,
+                source: i,
+                ..Bound::far(0.0)
+            };
             // 2. the link's spheres (they cover the geometry); an early exit
             // below `exact_below` leaves only the exact test to decide
             let mut complete = true;
@@ -209,6 +214,21 @@ impl Env {
                 for (c, r) in &link.spheres {
                     let c = jp.transform_point(*c);
                     let cap_s = best.value + r + GAP_SLACK;
+                    // a cheap bound first (the grid's EDT); the exact point
+                    // distance only where that bound could lower the minimum
+                    let cheap = self.world.source_lower(i, c, cap_s);
+                    if cheap >= cap_s || cheap - r - GAP_SLACK >= m.value {
+                        continue; // cannot lower the minimum
+                    }
+                    if cheap - r - GAP_SLACK >= exact_below {
+                        // lowers it but stays clear: the bound will do
+                        m = Bound {
+                            value: cheap - r - GAP_SLACK,
+                            source: i,
+                            ..Bound::far(0.0)
+                        };
+                        continue;
+                    }
                     let n = self.world.source_nearest(i, c, cap_s);
                     if n.distance < cap_s && n.distance - r < m.value {
                         m = Bound::sphere(i, c, *r, &n);
@@ -229,8 +249,10 @@ impl Env {
                 best = lb;
                 continue;
             }
-            // 3. the exact geometry
-            let mut ex = Bound::far(best.value);
+            // 3. the exact geometry, measured up to `exact_below` at most:
+            // beyond it the value only lengthens certified steps, and the
+            // cost of a mesh or grid query grows with its cap
+            let mut ex = Bound::far(best.value.min(exact_below.max(0.0) + 1e-6));
             for (k, sh) in link.shapes.iter().enumerate() {
                 let body = BodyAt {
                     shape: &sh.shape,

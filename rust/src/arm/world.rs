@@ -437,13 +437,70 @@ fn contains(a: &PosedShape, pa: &Pose, b: &PosedShape, pb: &Pose) -> bool {
     a_in_b || b_in_a
 }
 
+/// Closest points between a triangle mesh and a convex primitive, up to
+/// `cap`: a best-first BVH search in the mesh's frame whose node bound is the
+/// *exact* distance from the node's centre to the primitive minus the node's
+/// radius (parry's own bound compares the node with the primitive's AABB,
+/// which for a long rotated shelf board covers every node and prunes nothing).
+fn mesh_convex(
+    mesh: &TriMesh,
+    pm: &Pose,
+    convex: &PosedShape,
+    pc: &Pose,
+    cap: f64,
+) -> ClosestPoints {
+    let pose12 = pm.inv_mul(pc); // the primitive in the mesh's frame
+    let shape = &*convex.shape;
+    let hit = mesh.bvh().find_best(
+        cap,
+        |node, _| {
+            let h = node.aabb().half_extents().length();
+            (shape.distance_to_point(&pose12, node.center(), true) - h).max(0.0)
+        },
+        |i, best| {
+            let tri = mesh.triangle(i);
+            match query::closest_points(&Pose::IDENTITY, &tri, &pose12, shape, best) {
+                Ok(ClosestPoints::WithinMargin(p1, p2)) => {
+                    Some(((p1 - p2).length(), ClosestPoints::WithinMargin(p1, p2)))
+                }
+                Ok(ClosestPoints::Intersecting) | Err(_) => {
+                    Some((f64::NEG_INFINITY, ClosestPoints::Intersecting))
+                }
+                Ok(ClosestPoints::Disjoint) => None,
+            }
+        },
+    );
+    match hit {
+        Some((_, (_, ClosestPoints::WithinMargin(p1, p2)))) => {
+            ClosestPoints::WithinMargin(pm.transform_point(p1), pm.transform_point(p2))
+        }
+        Some((_, (_, ClosestPoints::Intersecting))) => ClosestPoints::Intersecting,
+        _ => ClosestPoints::Disjoint,
+    }
+}
+
+/// Closest points of two posed shapes up to `cap` (parry, with
+/// [`mesh_convex`] for a mesh against a convex primitive).
+fn closest(a: &PosedShape, pa: &Pose, b: &PosedShape, pb: &Pose, cap: f64) -> ClosestPoints {
+    match (a.shape.as_trimesh(), b.shape.as_trimesh()) {
+        (Some(m), None) if b.shape.is_convex() => mesh_convex(m, pa, b, pb, cap),
+        (None, Some(m)) if a.shape.is_convex() => match mesh_convex(m, pb, a, pa, cap) {
+            ClosestPoints::WithinMargin(p2, p1) => ClosestPoints::WithinMargin(p1, p2),
+            other => other,
+        },
+        // every pair of the shapes built here is supported; be conservative anyway
+        _ => query::closest_points(pa, &*a.shape, pb, &*b.shape, cap)
+            .unwrap_or(ClosestPoints::Intersecting),
+    }
+}
+
 /// Lower bound on the signed distance between two posed shapes, capped.
 pub fn gap_between(a: &PosedShape, pa: &Pose, b: &PosedShape, pb: &Pose, cap: f64) -> Gap {
     // a margin of 0 makes parry's mesh traversal prune every node: ask for
     // a little more and cap the answer
-    match query::closest_points(pa, &*a.shape, pb, &*b.shape, cap.max(1e-6)) {
-        Ok(ClosestPoints::Intersecting) => penetration(a, pa, b, pb),
-        Ok(ClosestPoints::WithinMargin(p1, p2)) => {
+    match closest(a, pa, b, pb, cap.max(1e-6)) {
+        ClosestPoints::Intersecting => penetration(a, pa, b, pb),
+        ClosestPoints::WithinMargin(p1, p2) => {
             if contains(a, pa, b, pb) {
                 return Gap::overlapping();
             }
@@ -459,15 +516,13 @@ pub fn gap_between(a: &PosedShape, pa: &Pose, b: &PosedShape, pb: &Pose, cap: f6
                 }
             }
         }
-        Ok(ClosestPoints::Disjoint) => {
+        ClosestPoints::Disjoint => {
             if contains(a, pa, b, pb) {
                 Gap::overlapping()
             } else {
                 Gap::far(cap)
             }
         }
-        // every pair of the shapes built here is supported; be conservative anyway
-        Err(_) => Gap::overlapping(),
     }
 }
 
@@ -477,7 +532,14 @@ pub fn gap_between(a: &PosedShape, pa: &Pose, b: &PosedShape, pb: &Pose, cap: f6
 pub struct World {
     obstacles: Vec<Obstacle>,
     grid: Option<Arc<Grid<3>>>,
+    /// Per cell of the grid: the distance (cells) from its centre to the
+    /// nearest occupied cell centre (the EDT), for O(1) distance bounds.
+    edt: Arc<Vec<f32>>,
 }
+
+/// √3 (cells): a point of a cell is within √3/2 of its centre, and the
+/// nearest occupied cube within √3/2 of its own centre.
+const SQRT3: f64 = 1.732_050_807_568_877_2;
 
 impl World {
     /// A world of posed obstacles.
@@ -485,16 +547,44 @@ impl World {
         Self {
             obstacles,
             grid: None,
+            edt: Arc::new(Vec::new()),
         }
     }
 
     /// The obstacle set of an occupancy grid (its closed occupied cells plus
     /// everything outside its box), optionally with more obstacles.
     pub fn with_grid(grid: Arc<Grid<3>>, obstacles: Vec<Obstacle>) -> Self {
+        let shape = grid.shape();
+        let e = crate::edt::edt(grid.occupancy(), &shape, &[1.0; 3])
+            .map(|d| d.into_iter().map(|x| x as f32).collect())
+            .unwrap_or_default();
         Self {
             obstacles,
             grid: Some(grid),
+            edt: Arc::new(e),
         }
+    }
+
+    /// Lower and upper bounds (cells) on the grid distance at `u` (cell
+    /// units, inside the grid box) from the cell-centre EDT:
+    /// `e - √3 <= D(u) <= e + √3/2` (and D is at most the distance to the
+    /// grid box's outside, `out`).
+    #[inline]
+    fn grid_bounds(&self, g: &Grid<3>, u: &[f64; 3]) -> (f64, f64) {
+        let shape = g.shape();
+        let mut out = f64::INFINITY;
+        for a in 0..3 {
+            out = out.min(u[a]).min(shape[a] as f64 - u[a]);
+        }
+        if out <= 0.0 || self.edt.is_empty() {
+            return (0.0_f64.min(out), out.max(0.0));
+        }
+        let c = g.cell_containing(u);
+        let e = self.edt[g.index(c)] as f64;
+        // f32 storage: a relative 1e-7 and an absolute 1e-6 cell of slack
+        let lb = (e * (1.0 - 1e-6) - SQRT3 - 1e-6).min(out);
+        let ub = (e * (1.0 + 1e-6) + 0.5 * SQRT3 + 1e-6).min(out);
+        (lb, ub)
     }
 
     /// The obstacles.
@@ -534,20 +624,10 @@ impl World {
                 };
             }
         }
-        if let Some(g) = &self.grid {
-            if !skip(GRID) && best.distance > 0.0 {
-                let s = g.resolution();
-                let u = g.to_cell_units(&[p.x, p.y, p.z]);
-                let (d, near) = point_clearance(g, &u, best.distance / s);
-                let d = d * s;
-                if d < best.distance {
-                    let w = near.map(|n| g.to_world(&n)).unwrap_or([f64::NAN; 3]);
-                    best = Nearest {
-                        distance: d,
-                        point: Vector::from(w),
-                        obstacle: GRID,
-                    };
-                }
+        if self.grid.is_some() && !skip(GRID) && best.distance > 0.0 {
+            let n = self.source_nearest(GRID, p, best.distance);
+            if n.distance < best.distance {
+                best = n;
             }
         }
         best
@@ -565,7 +645,13 @@ impl World {
                 return none;
             };
             let s = g.resolution();
-            let (d, near) = point_clearance(g, &g.to_cell_units(&[p.x, p.y, p.z]), cap / s);
+            let u = g.to_cell_units(&[p.x, p.y, p.z]);
+            let (lb, ub) = self.grid_bounds(g, &u);
+            if lb * s >= cap {
+                return none;
+            }
+            // the exact query costs more the larger its cap: the EDT bounds it
+            let (d, near) = point_clearance(g, &u, (cap / s).min(ub));
             let d = d * s;
             if d >= cap {
                 return none;
@@ -591,6 +677,21 @@ impl World {
                 obstacle: i,
             }
         }
+    }
+
+    /// A cheap lower bound on the signed distance from `p` to source `i`,
+    /// capped at `cap`: exact for obstacles, the cell-centre EDT bound for
+    /// the grid (at most √3 cells below the exact value).
+    pub fn source_lower(&self, i: usize, p: Vector, cap: f64) -> f64 {
+        if i != GRID {
+            return self.source_nearest(i, p, cap).distance;
+        }
+        let Some(g) = &self.grid else {
+            return cap;
+        };
+        let s = g.resolution();
+        let (lb, _) = self.grid_bounds(g, &g.to_cell_units(&[p.x, p.y, p.z]));
+        (lb * s).min(cap)
     }
 
     /// Lower bound on the distance from a body to source `i` (an obstacle

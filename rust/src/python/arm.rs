@@ -552,6 +552,9 @@ fn certificate_tuple(c: Certificate) -> (bool, &'static str, i64, i64, usize, f6
     (c.safe(), why, a, b, c.evaluations, c.t)
 }
 
+/// Batches smaller than this run on the calling thread.
+const PAR_MIN: usize = 64;
+
 thread_local! {
     static SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::new(Scratch::default());
 }
@@ -662,10 +665,14 @@ impl CoreEnv {
         let rows = qrows(py, &qs, self.inner.robot.nq(), "qs")?;
         let m = margins(py, clearance, self_clearance)?;
         let env = self.inner.clone();
-        let out: Vec<bool> = detached(py, move || {
-            rows.par_iter()
-                .map(|q| with_scratch(|s| env.check(q, &m, s) == Verdict::Safe))
-                .collect()
+        // rayon pays off only for larger batches
+        let check = |q: &Vec<f64>| with_scratch(|s| env.check(q, &m, s) == Verdict::Safe);
+        let out: Vec<bool> = detached(py, || {
+            if rows.len() >= PAR_MIN {
+                rows.par_iter().map(check).collect()
+            } else {
+                rows.iter().map(check).collect()
+            }
         })?;
         Ok(out.into_pyarray(py))
     }
@@ -836,7 +843,7 @@ impl CoreEnv {
     }
 
     /// Certify the segment `q_a → q_b`: `(safe, reason, a, b, evaluations, t)`.
-    #[pyo3(signature = (q_a, q_b, clearance=0.0, self_clearance=0.0, min_step=1e-4, max_evaluations=20000, band=0.02))]
+    #[pyo3(signature = (q_a, q_b, clearance=0.0, self_clearance=0.0, min_step=1e-4, max_evaluations=20000, band=0.01))]
     #[allow(clippy::too_many_arguments)]
     fn certify(
         &self,
@@ -863,7 +870,7 @@ impl CoreEnv {
     }
 
     /// Certify many segments `qa[k] → qb[k]` (rayon): (safe (N,), evaluations (N,)).
-    #[pyo3(signature = (qa, qb, clearance=0.0, self_clearance=0.0, min_step=1e-4, max_evaluations=20000, band=0.02))]
+    #[pyo3(signature = (qa, qb, clearance=0.0, self_clearance=0.0, min_step=1e-4, max_evaluations=20000, band=0.01))]
     #[allow(clippy::too_many_arguments, clippy::type_complexity)]
     fn certify_many<'py>(
         &self,
