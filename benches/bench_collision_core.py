@@ -110,13 +110,14 @@ def config_checks(robot, n, rng):
                 if free and len(clear) < n:
                     clear.append(q)
             for label, Q in (("clear", np.array(clear)), ("near", near)):
+                scene = p.scene
                 for q in Q:
-                    t_ours = _timed(lambda q=q: env.check(q, 0.0, 0.0))
-                    t_api = _timed(lambda q=q: robot.is_safe(q, p.scene, 0.0))
-                    t_coal = _timed(lambda q=q: collide(q))
-                    t_dist = _timed(lambda q=q: ref.distances(q), reps=1)
+                    t_ours = _timed(lambda q=q, env=env: env.check(q, 0.0, 0.0))
+                    t_api = _timed(lambda q=q, scene=scene: robot.is_safe(q, scene, 0.0))
+                    t_coal = _timed(lambda q=q, collide=collide: collide(q))
+                    t_dist = _timed(lambda q=q, ref=ref: ref.distances(q), reps=1)
                     rows[label].append((t_ours, t_api, t_coal, t_dist))
-                t_batch = _timed(lambda Q=Q: robot.is_safe_many(Q, p.scene, 0.0), reps=3)
+                t_batch = _timed(lambda Q=Q, scene=scene: robot.is_safe_many(Q, scene, 0.0), reps=3)
                 rows[label + "_batch"] = rows.get(label + "_batch", []) + [t_batch / max(1, len(Q))]
     out = {}
     for label in ("clear", "near"):

@@ -66,7 +66,7 @@ def _closed_form(kind, params, local):
 def test_point_distances_match_closed_forms(kind):
     rng = np.random.default_rng(hash(kind) % 2**32)
     worst = 0.0
-    for trial in range(40):
+    for _ in range(40):
         _, params = KINDS[kind](rng)
         R, t = _rand_rot(rng), rng.uniform(-1, 1, 3)
         w = _core.CoreWorld([("o", kind, params, _pose(R, t), None, None)])
@@ -89,12 +89,14 @@ def test_sphere_distances_match_coal():
         kind = sorted(KINDS)[trial % 4]
         _, params = KINDS[kind](rng)
         R, t = _rand_rot(rng), rng.uniform(-1, 1, 3)
-        shape = {
-            "box": lambda: coal.Box(*(2 * np.asarray(params))),
-            "ball": lambda: coal.Sphere(params[0]),
-            "cylinder": lambda: coal.Cylinder(params[0], 2 * params[1]),
-            "capsule": lambda: coal.Capsule(params[0], 2 * params[1]),
-        }[kind]()
+        if kind == "box":
+            shape = coal.Box(*(2 * np.asarray(params)))
+        elif kind == "ball":
+            shape = coal.Sphere(params[0])
+        elif kind == "cylinder":
+            shape = coal.Cylinder(params[0], 2 * params[1])
+        else:
+            shape = coal.Capsule(params[0], 2 * params[1])
         w = _core.CoreWorld([("o", kind, params, _pose(R, t), None, None)])
         c = t + rng.normal(size=3) * 0.6
         r = rng.uniform(0.01, 0.1)

@@ -172,7 +172,8 @@ def scene_from_moveit(data: Any, *, base_dir: Any = None) -> Any:
                 )
             else:
                 raise InvalidInputError(
-                    f"{w}: primitive type {p.get('type')!r} is not supported (box, sphere, cylinder)"
+                    f"{w}: primitive type {p.get('type')!r} is not supported "
+                    "(box, sphere, cylinder)"
                 )
         for k, (m, mp) in enumerate(zip(ms, mposes, strict=True)):
             w = f"{where} mesh {k}"

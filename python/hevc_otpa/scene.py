@@ -499,7 +499,9 @@ class Mesh:
         V = np.asarray(vertices, dtype=np.float64)
         F = np.asarray(triangles, dtype=np.int64)
         if V.ndim != 2 or V.shape[1] != 3 or F.ndim != 2 or F.shape[1] != 3 or len(F) == 0:
-            raise InvalidInputError("Mesh.from_arrays: vertices (V, 3) and triangles (F, 3) expected")
+            raise InvalidInputError(
+                "Mesh.from_arrays: vertices (V, 3) and triangles (F, 3) expected"
+            )
         if not np.all(np.isfinite(V)) or F.min() < 0 or F.max() >= len(V):
             raise InvalidInputError("Mesh.from_arrays: non-finite vertices or bad triangle indices")
         data = trimesh.Trimesh(V, F, process=False).export(file_type="stl")
@@ -866,10 +868,10 @@ class Scene:
         for c in self.capsules:
             t = np.eye(4)
             t[:3, :3], t[:3, 3] = c.rotation, c.center
-            parts.append(
-                trimesh.creation.capsule(height=c.length, radius=c.radius, count=[sections, sections])
-                .apply_transform(t)
+            cap = trimesh.creation.capsule(
+                height=c.length, radius=c.radius, count=[sections, sections]
             )
+            parts.append(cap.apply_transform(t))
         for m in self.meshes:
             v, f = m.triangles()
             parts.append(trimesh.Trimesh(v, f, process=False))
