@@ -236,11 +236,10 @@ def test_fingers_set_the_opening():
     closed = ho.Robot.panda(fingers=0.0)
     wide = ho.Robot.panda(fingers=0.04)
     q = closed.ready
-    gap = (
-        lambda r: np.linalg.norm(  # noqa: E731
-            r.fk(q, "panda_leftfinger")[:3, 3] - r.fk(q, "panda_rightfinger")[:3, 3]
-        )
-    )
+    def gap(r):
+        left, right = r.fk(q, "panda_leftfinger"), r.fk(q, "panda_rightfinger")
+        return np.linalg.norm(left[:3, 3] - right[:3, 3])
+
     assert gap(wide) - gap(closed) == pytest.approx(0.08, abs=1e-9)
     with pytest.raises(ValueError, match="fingers"):
         ho.Robot.panda(fingers=0.5)
