@@ -37,6 +37,7 @@ _LAZY = {
     "Mesh": ("scene", "Mesh"),
     "workspace_to_joint_path": ("jointpath", "workspace_to_joint_path"),
     "JointPath": ("jointpath", "JointPath"),
+    "plan_joint": ("jointpath", "plan_joint"),
     "IKError": ("jointpath", "IKError"),
     "JointPathError": ("jointpath", "JointPathError"),
     "smooth": ("smoothing", "smooth"),

@@ -78,6 +78,104 @@ class JointPath:
     diagnostics: dict[str, Any] = field(default_factory=dict)
 
 
+#: Joint-space planners of :func:`plan_joint`.
+JOINT_PLANNERS = ("rrt-connect", "ompl-rrt-connect", "ompl-rrtstar")
+
+
+def plan_joint(
+    robot: Any,
+    world: Any,
+    q_start: Any,
+    q_goal: Any,
+    clearance: float = 0.0,
+    *,
+    planner: str = "rrt-connect",
+    timeout: float = 1.0,
+    seed: int = 1,
+    range: float = 0.6,  # noqa: A002 (OMPL's name for the extension length)
+    simplify: bool = True,
+    shortcuts: int = 24,
+    self_clearance: float = 0.0,
+) -> JointPath:
+    """A certified joint-space path ``q_start → q_goal`` (a :class:`JointPath`,
+    route ``"joint-space"``).
+
+    ``planner="rrt-connect"`` runs RRT-Connect in the Rust core: every tree
+    state passes :meth:`Robot.is_safe` and every edge is certified
+    (:meth:`Robot.segment_is_safe`) at ``clearance`` (Δ, m), then the path is
+    shortcut greedily and at ``shortcuts`` random pairs, each new segment
+    certified. ``"ompl-rrt-connect"`` / ``"ompl-rrtstar"`` run OMPL with the
+    same checks (the baseline). ``range`` is the longest tree edge (rad),
+    ``timeout`` the search budget (s); the same seed gives the same path.
+
+    Raises
+    ------
+    InvalidInputError
+        Bad shapes, a start or goal that is not Δ-safe, an unknown planner.
+    JointPathError
+        No path within the budget (the message says which limit stopped it).
+    """
+    from .world import as_world
+
+    w = as_world(world)
+    qa, qb = robot.check_q(q_start, "q_start"), robot.check_q(q_goal, "q_goal")
+    if planner not in JOINT_PLANNERS:
+        raise InvalidInputError(f"planner must be one of {JOINT_PLANNERS}, got {planner!r}")
+    t0 = time.perf_counter()
+    if planner != "rrt-connect":
+        for name, q in (("q_start", qa), ("q_goal", qb)):
+            v = robot.check(q, w, clearance, self_clearance=self_clearance)
+            if v[0] != "safe":
+                raise InvalidInputError(f"{name} is not Δ-safe: {v}")
+        res = plan_joint_space(
+            robot,
+            w,
+            qa,
+            qb,
+            clearance,
+            planner=planner.removeprefix("ompl-").replace("-", ""),
+            time_limit=timeout,
+            seed=seed,
+            simplify=simplify,
+        )
+        Q = np.asarray(res.path)
+        stats = {"status": res.status, "raw_waypoints": len(res.raw_path), **res.stats}
+    else:
+        status, Q, stats = robot.collision_env(w).plan(
+            qa,
+            qb,
+            float(clearance),
+            float(self_clearance),
+            float(range),
+            float(timeout),
+            200_000,
+            int(seed),
+            int(shortcuts),
+            bool(simplify),
+        )
+        if status in ("invalid-start", "invalid-goal"):
+            which = "q_start" if status == "invalid-start" else "q_goal"
+            q = qa if which == "q_start" else qb
+            v = robot.check(q, w, clearance, self_clearance=self_clearance)
+            raise InvalidInputError(f"{which} is not Δ-safe: {v}")
+        if status != "solved":
+            raise JointPathError(
+                f"rrt-connect found no certified joint path ({status} after "
+                f"{stats['iterations']} extensions, {stats['nodes']} nodes, "
+                f"{stats['search_s']:.3f} s)"
+            )
+        Q = np.asarray(Q)
+    ee = np.array([robot.ee_position(q) for q in Q])
+    diag = {
+        "planner": planner,
+        "runtime_s": time.perf_counter() - t0,
+        "certified": True,
+        "clearance": float(clearance),
+        **stats,
+    }
+    return JointPath(Q, "joint-space", ee, diag)
+
+
 def plan_joint_space(
     robot: Any,
     grid: Any,

@@ -10,8 +10,8 @@
 //!
 //! - `L τ` with `L = Σ_i ρ_li |Δq_i|` (global), and
 //! - `A τ + B τ²/2` with `A = Σ_i a_li(s) |Δq_i|` measured at the sample
-//!   (`a_li(s)` <= the distance from the axis to the link's ball centre plus
-//!   the ball's radius) and `B = Σ_{i revolute} |Δq_i| Σ_{k deeper} ρ_lk |Δq_k|`
+//!   (`a_li(s)` <= the distance from the axis to the farthest corner of a
+//!   box holding the link) and `B = Σ_{i revolute} |Δq_i| Σ_{k deeper} ρ_lk |Δq_k|`
 //!   (the distance to joint i's axis changes only through deeper joints).
 //!
 //! A sample at which link `l` keeps a lower bound `Δ + m` (m >= 0) therefore
@@ -199,9 +199,11 @@ fn evaluate(
     let r = &env.robot;
     let kin = &r.kin;
     for (l, link) in r.links.iter().enumerate() {
-        // local rate A at this sample
+        // local rate A at this sample: the distance from each axis to the
+        // farthest corner of the link's box (distance to a line is convex,
+        // so the box's farthest point is a corner)
         let jp = s.poses[link.joint];
-        let c = jp.transform_point(link.ball.0);
+        let corners = link.corners.map(|c| jp.transform_point(c));
         let mut a = 0.0;
         for &j in kin.supports(link.joint) {
             let i = kin.joints()[j].q_index;
@@ -210,8 +212,15 @@ fn evaluate(
             }
             let ai = if kin.is_revolute(j) {
                 let (u, o) = kin.world_axis(j, &s.poses[j]);
-                let v = c - o;
-                let off = (v - u * u.dot(v)).length() + link.ball.1;
+                let off = corners
+                    .iter()
+                    .map(|c| {
+                        let v = *c - o;
+                        (v - u * u.dot(v)).length_squared()
+                    })
+                    .fold(0.0, f64::max)
+                    .sqrt()
+                    * (1.0 + 1e-12);
                 off.min(r.rho(l, i))
             } else {
                 1.0
@@ -222,7 +231,7 @@ fn evaluate(
         let need = rt.global[l].min(a + 0.5 * rt.curv[l]);
         if need == 0.0 {
             // the link does not move on this segment: the end checks decide it
-            let b = env.link_world(l, s, m.world, m.world);
+            let b = env.link_world(l, s, m.world, m.world, m.world);
             if b.value < m.world {
                 return Err(Failure::Collision {
                     link: l,
@@ -232,7 +241,7 @@ fn evaluate(
             out[l] = f64::INFINITY;
             continue;
         }
-        let b = env.link_world(l, s, m.world + need, m.world + band);
+        let b = env.link_world(l, s, m.world + need, m.world + band, m.world);
         if b.value < m.world {
             return Err(Failure::Collision {
                 link: l,

@@ -17,8 +17,12 @@ use std::sync::Arc;
 use parry3d_f64::math::{Pose, Vector};
 
 use crate::arm::model::RobotModel;
-use crate::arm::world::{gap_between, BodyAt, Nearest, World, GRID};
+use crate::arm::model::{LinkShape, Piece};
+use crate::arm::world::{
+    contains, gap_between, BodyAt, Gap, Nearest, PosedShape, World, FAR, GRID,
+};
 use crate::error::{invalid, Result};
+use parry3d_f64::bounding_volume::Aabb;
 
 pub use crate::arm::world::GAP_SLACK;
 
@@ -137,6 +141,60 @@ impl Bound {
     }
 }
 
+/// The convex parts of a link shape at `pose`: `(index, world centre,
+/// radius)` of its pieces, or the shape itself (index `usize::MAX`) when it
+/// has none.
+fn convex_parts(sh: &LinkShape, pose: &Pose) -> Vec<(usize, Vector, f64)> {
+    if sh.pieces.is_empty() {
+        let bs = sh.shape.shape.compute_bounding_sphere(pose);
+        return vec![(usize::MAX, bs.center, bs.radius)];
+    }
+    sh.pieces
+        .iter()
+        .enumerate()
+        .map(|(k, p)| (k, pose.transform_point(p.centre), p.radius))
+        .collect()
+}
+
+/// Part `k` of [`convex_parts`].
+fn part(sh: &LinkShape, k: usize) -> &PosedShape {
+    if k == usize::MAX {
+        &sh.shape
+    } else {
+        &sh.pieces[k].shape
+    }
+}
+
+/// Lower bound on the gap between a mesh's convex pieces (the mesh at
+/// `pose`) and a target, capped at `cap`: `quick(centre, cap)` bounds the
+/// target's distance from a point cheaply, `gap(piece, cap)` measures one piece.
+fn pieces_gap(
+    sh: &LinkShape,
+    pose: &Pose,
+    cap: f64,
+    quick: impl Fn(Vector, f64) -> f64,
+    gap: impl Fn(&Piece, f64) -> Gap,
+) -> Gap {
+    let mut best = Gap {
+        distance: cap,
+        ..FAR
+    };
+    for p in &sh.pieces {
+        let c = pose.transform_point(p.centre);
+        if quick(c, best.distance + p.radius) - p.radius >= best.distance {
+            continue;
+        }
+        let g = gap(p, best.distance);
+        if g.distance < best.distance {
+            best = g;
+            if best.distance < 0.0 {
+                break;
+            }
+        }
+    }
+    best
+}
+
 impl Env {
     /// Pairs `robot` with `world`; `allowed` lists (link, source) contacts
     /// that are never reported (a base on its mounting plate); a source is an
@@ -183,8 +241,17 @@ impl Env {
     /// Lower bound on the distance from link `l` (at the placements in `s`)
     /// to the world, capped at `cap`. The exact geometry is measured against
     /// every source whose ball and sphere bounds are below `exact_below`
-    /// (use `exact_below <= 0` for bounds only).
-    pub fn link_world(&self, l: usize, s: &Scratch, cap: f64, exact_below: f64) -> Bound {
+    /// (use `exact_below <= 0` for bounds only): first through the convex
+    /// pieces that cover a mesh, then, where the pieces' bound is below
+    /// `decide`, on the mesh itself.
+    pub fn link_world(
+        &self,
+        l: usize,
+        s: &Scratch,
+        cap: f64,
+        exact_below: f64,
+        decide: f64,
+    ) -> Bound {
         let link = &self.robot.links[l];
         let jp = s.poses[link.joint];
         let (bc, br) = (jp.transform_point(link.ball.0), link.ball.1);
@@ -254,12 +321,54 @@ impl Env {
             // cost of a mesh or grid query grows with its cap
             let mut ex = Bound::far(best.value.min(exact_below.max(0.0) + 1e-6));
             for (k, sh) in link.shapes.iter().enumerate() {
-                let body = BodyAt {
-                    shape: &sh.shape,
-                    pose: jp * sh.local,
-                    aabb: link.shape_aabb(k, &jp),
+                let pose = jp * sh.local;
+                let whole = || {
+                    let body = BodyAt {
+                        shape: &sh.shape,
+                        pose,
+                        aabb: link.shape_aabb(k, &jp),
+                    };
+                    self.world.shape_gap(i, &body, ex.value)
                 };
-                let g = self.world.shape_gap(i, &body, ex.value);
+                // the grid: cells inside a link are found by the exact test only
+                let g = if i == GRID || sh.pieces.is_empty() {
+                    whole()
+                } else {
+                    let g = pieces_gap(
+                        sh,
+                        &pose,
+                        ex.value,
+                        |c, cap| self.world.source_lower(i, c, cap),
+                        |p, cap| {
+                            let c = pose.transform_point(p.centre);
+                            let bb = Aabb::from_half_extents(c, Vector::splat(p.radius));
+                            self.world.shape_gap(
+                                i,
+                                &BodyAt {
+                                    shape: &p.shape,
+                                    pose,
+                                    aabb: bb,
+                                },
+                                cap,
+                            )
+                        },
+                    );
+                    let inside = || {
+                        self.world
+                            .reference(i)
+                            .is_some_and(|r| sh.shape.shape.contains_point(&pose, r))
+                    };
+                    if g.distance < decide {
+                        whole()
+                    } else if sh.shape.solid && inside() {
+                        Gap {
+                            distance: -GAP_SLACK,
+                            ..FAR
+                        }
+                    } else {
+                        g
+                    }
+                };
                 if g.distance < ex.value {
                     ex = Bound {
                         value: g.distance,
@@ -328,9 +437,27 @@ impl Env {
         }
         let mut ex = cap;
         for sa in &la.shapes {
+            let poa = pa * sa.local;
             for sb in &lb_.shapes {
-                let g = gap_between(&sa.shape, &(pa * sa.local), &sb.shape, &(pb * sb.local), ex);
-                ex = ex.min(g.distance);
+                let pob = pb * sb.local;
+                // the convex pieces first (each shape is its own piece when convex)
+                let mut g = ex;
+                for (ka, ca, ra) in convex_parts(sa, &poa) {
+                    for (kb, cb, rb) in convex_parts(sb, &pob) {
+                        if (ca - cb).length() - ra - rb >= g {
+                            continue;
+                        }
+                        let d = gap_between(part(sa, ka), &poa, part(sb, kb), &pob, g).distance;
+                        g = g.min(d);
+                    }
+                }
+                let covered = !sa.pieces.is_empty() || !sb.pieces.is_empty();
+                if covered && g < exact_below {
+                    g = gap_between(&sa.shape, &poa, &sb.shape, &pob, ex).distance;
+                } else if covered && contains(&sa.shape, &poa, &sb.shape, &pob) {
+                    g = -GAP_SLACK; // one link inside the other's solid mesh
+                }
+                ex = ex.min(g);
                 if ex < 0.0 {
                     return ex;
                 }
@@ -348,7 +475,7 @@ impl Env {
         }
         self.forward(q, s);
         for l in 0..self.robot.links.len() {
-            let b = self.link_world(l, s, m.world, m.world);
+            let b = self.link_world(l, s, m.world, m.world, m.world);
             if b.value < m.world {
                 return Verdict::Collision {
                     link: l,
@@ -373,7 +500,7 @@ impl Env {
     pub fn link_clearances(&self, q: &[f64], cap: f64, s: &mut Scratch) -> Vec<Bound> {
         self.forward(q, s);
         (0..self.robot.links.len())
-            .map(|l| self.link_world(l, s, cap, cap))
+            .map(|l| self.link_world(l, s, cap, cap, cap))
             .collect()
     }
 
@@ -384,7 +511,7 @@ impl Env {
         let mut best = (Bound::far(cap), usize::MAX);
         for l in 0..self.robot.links.len() {
             let v = best.0.value;
-            let b = self.link_world(l, s, v, v);
+            let b = self.link_world(l, s, v, v, v);
             if b.value < v {
                 best = (b, l);
             }

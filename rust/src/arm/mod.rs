@@ -11,10 +11,12 @@ pub mod certify;
 pub mod check;
 pub mod kinematics;
 pub mod model;
+pub mod rrt;
 pub mod world;
 
 pub use certify::{certify_segment, Certificate, CertifyOptions, Failure};
 pub use check::{Env, Margins, Scratch, Verdict};
 pub use kinematics::{Joint, JointKind, Kinematics};
 pub use model::{Link, LinkShape, RobotModel};
+pub use rrt::{rrt_connect, JointPlan, PlanOptions, PlanStatus};
 pub use world::{Geometry, Nearest, Obstacle, World};

@@ -17,6 +17,10 @@ use crate::arm::kinematics::Kinematics;
 use crate::arm::world::{Geometry, PosedShape};
 use crate::error::{invalid, Result};
 
+/// Bulge tolerance (m) and piece budget of a link mesh's convex cover.
+const COVER_TOL: f64 = 0.001;
+const COVER_MAX: usize = 48;
+
 /// One collision shape of a link.
 #[derive(Clone)]
 pub struct LinkShape {
@@ -27,6 +31,139 @@ pub struct LinkShape {
     pub shape: PosedShape,
     /// Local AABB of the shape in the joint frame.
     aabb_local: Aabb,
+    /// For a mesh: convex pieces covering its surface (in the shape's own
+    /// frame), a fast lower bound on its distances; empty for primitives.
+    pub pieces: Vec<Piece>,
+}
+
+/// A convex piece of a mesh's cover: the hull of a patch of its triangles.
+#[derive(Clone)]
+pub struct Piece {
+    /// The hull (a parry convex polyhedron or a single triangle).
+    pub shape: PosedShape,
+    /// Bounding sphere (centre in the mesh's frame, radius).
+    pub centre: Vector,
+    /// See `centre`.
+    pub radius: f64,
+}
+
+/// Convex pieces whose union covers every triangle of a mesh: the triangles
+/// are split (median of their centroids along the longest axis) until the
+/// hull of each patch bulges at most `tol` m beyond the mesh (measured at the
+/// hull faces' centroids and edge midpoints) or `max` pieces are made. Each
+/// hull contains its patch, so a distance to the pieces is a lower bound on
+/// the distance to the mesh's surface; `tol` only sets how tight.
+pub fn convex_cover(
+    vertices: &[Vector],
+    triangles: &[[u32; 3]],
+    tol: f64,
+    max: usize,
+) -> Vec<Piece> {
+    use parry3d_f64::query::PointQuery;
+    use parry3d_f64::shape::{ConvexPolyhedron, SharedShape, TriMesh, Triangle};
+    use parry3d_f64::transformation::convex_hull;
+
+    let Ok(mesh) = TriMesh::new(vertices.to_vec(), triangles.to_vec()) else {
+        return Vec::new();
+    };
+    let centroid = |t: &[u32; 3]| {
+        (vertices[t[0] as usize] + vertices[t[1] as usize] + vertices[t[2] as usize]) / 3.0
+    };
+    let piece = |shape: SharedShape, pts: &[Vector]| {
+        let mut lo = Vector::splat(f64::INFINITY);
+        let mut hi = Vector::splat(f64::NEG_INFINITY);
+        for p in pts {
+            lo = lo.min(*p);
+            hi = hi.max(*p);
+        }
+        let centre = (lo + hi) * 0.5;
+        let radius = pts
+            .iter()
+            .map(|p| (*p - centre).length())
+            .fold(0.0, f64::max)
+            * (1.0 + 1e-12);
+        Piece {
+            shape: PosedShape {
+                shape,
+                fix: Pose::IDENTITY,
+                solid: true,
+                reference: pts[0],
+            },
+            centre,
+            radius: radius + 1e-12,
+        }
+    };
+    let mut out = Vec::new();
+    let mut todo: Vec<Vec<usize>> = vec![(0..triangles.len()).collect()];
+    while let Some(patch) = todo.pop() {
+        let mut pts: Vec<Vector> = patch
+            .iter()
+            .flat_map(|&t| triangles[t].iter().map(|&v| vertices[v as usize]))
+            .collect();
+        pts.sort_by(|a, b| {
+            a.to_array()
+                .partial_cmp(&b.to_array())
+                .unwrap_or(std::cmp::Ordering::Equal)
+        });
+        pts.dedup();
+        if patch.len() == 1 {
+            let t = &triangles[patch[0]];
+            let tri = Triangle::new(
+                vertices[t[0] as usize],
+                vertices[t[1] as usize],
+                vertices[t[2] as usize],
+            );
+            out.push(piece(SharedShape::new(tri), &pts));
+            continue;
+        }
+        let hull = ConvexPolyhedron::from_convex_hull(&pts);
+        let fits = hull.is_some() && out.len() + todo.len() + 1 >= max || {
+            // bulge: how far the hull's faces stand off the mesh
+            let (hv, hf) = convex_hull(&pts);
+            hull.is_some()
+                && hf.iter().all(|f| {
+                    let (a, b, c) = (hv[f[0] as usize], hv[f[1] as usize], hv[f[2] as usize]);
+                    [
+                        (a + b + c) / 3.0,
+                        (a + b) * 0.5,
+                        (b + c) * 0.5,
+                        (c + a) * 0.5,
+                    ]
+                    .iter()
+                    .all(|p| mesh.distance_to_local_point(*p, false) <= tol)
+                })
+        };
+        if fits {
+            let hull = hull.expect("checked");
+            out.push(piece(SharedShape::new(hull), &pts));
+            continue;
+        }
+        // split at the median centroid along the longest axis
+        let cs: Vec<Vector> = patch.iter().map(|&t| centroid(&triangles[t])).collect();
+        let (mut lo, mut hi) = (cs[0], cs[0]);
+        for c in &cs {
+            lo = lo.min(*c);
+            hi = hi.max(*c);
+        }
+        let ext = hi - lo;
+        let axis = if ext.x >= ext.y && ext.x >= ext.z {
+            0
+        } else if ext.y >= ext.z {
+            1
+        } else {
+            2
+        };
+        let mut idx: Vec<usize> = (0..patch.len()).collect();
+        idx.sort_by(|&a, &b| {
+            cs[a][axis]
+                .partial_cmp(&cs[b][axis])
+                .unwrap_or(std::cmp::Ordering::Equal)
+        });
+        let half = idx.len() / 2;
+        todo.push(idx[..half].iter().map(|&k| patch[k]).collect());
+        todo.push(idx[half..].iter().map(|&k| patch[k]).collect());
+    }
+    out
 }
 
 /// A link: the collision bodies that move with one joint.
@@ -45,6 +182,10 @@ pub struct Link {
     /// Largest distance from the joint origin to a point of the geometry or
     /// to a sphere centre (m).
     pub reach: f64,
+    /// Corners (joint frame) of a box holding the geometry, the sphere
+    /// centres and the ball centre: every point whose motion bounds a
+    /// distance of this link lies in it.
+    pub corners: [Vector; 8],
 }
 
 impl Link {
@@ -82,12 +223,22 @@ impl Link {
                     pts.push((bs.center, bs.radius));
                 }
             }
+            let pieces = match g {
+                Geometry::Mesh {
+                    vertices,
+                    triangles,
+                    ..
+                } => convex_cover(vertices, triangles, COVER_TOL, COVER_MAX),
+                _ => Vec::new(),
+            };
             out.push(LinkShape {
                 local,
                 shape,
                 aabb_local,
+                pieces,
             });
         }
+        let geometry_pts = pts.clone();
         for (i, (c, r)) in spheres.iter().enumerate() {
             if !(c.is_finite() && r.is_finite() && *r >= 0.0) {
                 return Err(invalid(format!(
@@ -113,6 +264,22 @@ impl Link {
                 .fold(0.0, f64::max);
             (centre, radius * (1.0 + 1e-12) + 1e-12)
         };
+        // the moving points: geometry (a primitive by its bounding sphere),
+        // sphere centres, the ball centre
+        let mut lo = ball.0;
+        let mut hi = ball.0;
+        let centres = spheres.iter().map(|(c, _)| (*c, 0.0));
+        for (c, r) in geometry_pts.iter().copied().chain(centres) {
+            lo = lo.min(c - Vector::splat(r));
+            hi = hi.max(c + Vector::splat(r));
+        }
+        let corners = std::array::from_fn(|k| {
+            Vector::new(
+                if k & 1 == 0 { lo.x } else { hi.x },
+                if k & 2 == 0 { lo.y } else { hi.y },
+                if k & 4 == 0 { lo.z } else { hi.z },
+            )
+        });
         Ok(Self {
             name,
             joint,
@@ -120,6 +287,7 @@ impl Link {
             spheres,
             ball,
             reach,
+            corners,
         })
     }
 

@@ -381,6 +381,14 @@ pub struct Gap {
     pub normal: Vector,
 }
 
+/// A [`Gap`] without witnesses (distance to be set).
+pub const FAR: Gap = Gap {
+    distance: f64::INFINITY,
+    body_point: Vector::NAN,
+    obstacle_point: Vector::NAN,
+    normal: Vector::NAN,
+};
+
 impl Gap {
     fn far(cap: f64) -> Self {
         Gap {
@@ -411,9 +419,14 @@ pub struct BodyAt<'a> {
     pub aabb: Aabb,
 }
 
-/// The penetration of two overlapping shapes (parry's contact: EPA on convex
-/// pairs, the deepest part contact on meshes), as a [`Gap`].
+/// The penetration of two overlapping convex shapes (parry's contact, EPA),
+/// as a [`Gap`]; just below zero, without witnesses, when a mesh is involved.
 fn penetration(a: &PosedShape, pa: &Pose, b: &PosedShape, pb: &Pose) -> Gap {
+    // a mesh's contact runs EPA on every overlapping triangle (milliseconds):
+    // "overlapping" is all a verdict needs
+    if a.shape.as_trimesh().is_some() || b.shape.as_trimesh().is_some() {
+        return Gap::overlapping();
+    }
     match query::contact(pa, &*a.shape, pb, &*b.shape, 0.0) {
         Ok(Some(c)) if c.dist <= 0.0 => Gap {
             distance: c.dist - GAP_SLACK,
@@ -427,7 +440,7 @@ fn penetration(a: &PosedShape, pa: &Pose, b: &PosedShape, pb: &Pose) -> Gap {
 
 /// True when one solid mesh holds the other shape entirely (parry's mesh
 /// distance only sees the surfaces).
-fn contains(a: &PosedShape, pa: &Pose, b: &PosedShape, pb: &Pose) -> bool {
+pub fn contains(a: &PosedShape, pa: &Pose, b: &PosedShape, pb: &Pose) -> bool {
     let a_in_b = b.solid
         && b.shape.as_trimesh().is_some()
         && b.shape.contains_point(pb, pa.transform_point(a.reference));
@@ -631,6 +644,13 @@ impl World {
             }
         }
         best
+    }
+
+    /// World position of a point of obstacle `i` (None for the grid).
+    pub fn reference(&self, i: usize) -> Option<Vector> {
+        self.obstacles
+            .get(i)
+            .map(|o| o.pose.transform_point(o.shape.reference))
     }
 
     /// [`World::nearest`] restricted to source `i` (an obstacle index or [`GRID`]).

@@ -21,6 +21,7 @@ use crate::arm::certify::{certify_segment, Certificate, CertifyOptions, Failure}
 use crate::arm::check::{Env, Margins, Scratch, Verdict};
 use crate::arm::kinematics::{Joint, JointKind, Kinematics};
 use crate::arm::model::{Link, RobotModel};
+use crate::arm::rrt::{rrt_connect, PlanOptions, PlanStatus};
 use crate::arm::world::{Geometry, Obstacle, World, GRID};
 
 /// A geometry as it crosses the seam.
@@ -564,7 +565,7 @@ fn with_scratch<T>(f: impl FnOnce(&mut Scratch) -> T) -> T {
 }
 
 fn check_cap(py: Python<'_>, cap: f64) -> PyResult<()> {
-    if !(cap > 0.0) {
+    if cap.is_nan() || cap <= 0.0 {
         return Err(bad(py, format!("cap must be > 0, got {cap}")));
     }
     Ok(())
@@ -867,6 +868,69 @@ impl CoreEnv {
         })?
         .map_err(|e| to_py_err(py, e))?;
         Ok(certificate_tuple(c))
+    }
+
+    /// RRT-Connect with certified edges and certified shortcutting:
+    /// `(status, path (K, nq), stats)`; status in {"solved", "invalid-start",
+    /// "invalid-goal", "timeout", "max-iterations"}.
+    #[pyo3(signature = (q_start, q_goal, clearance=0.0, self_clearance=0.0, range=0.6, timeout=1.0, max_iterations=200_000, seed=1, shortcuts=24, simplify=true, band=0.01))]
+    #[allow(clippy::too_many_arguments, clippy::type_complexity)]
+    fn plan<'py>(
+        &self,
+        py: Python<'py>,
+        q_start: PyReadonlyArray1<'py, f64>,
+        q_goal: PyReadonlyArray1<'py, f64>,
+        clearance: f64,
+        self_clearance: f64,
+        range: f64,
+        timeout: f64,
+        max_iterations: usize,
+        seed: u64,
+        shortcuts: usize,
+        simplify: bool,
+        band: f64,
+    ) -> PyResult<(
+        &'static str,
+        Bound<'py, PyArray2<f64>>,
+        Bound<'py, pyo3::types::PyDict>,
+    )> {
+        let nq = self.inner.robot.nq();
+        let qa = qvec(py, &q_start, nq, "q_start")?;
+        let qb = qvec(py, &q_goal, nq, "q_goal")?;
+        let m = margins(py, clearance, self_clearance)?;
+        let certify = options(py, 1e-4, 20_000, band)?;
+        let opts = PlanOptions {
+            range,
+            timeout,
+            max_iterations,
+            seed,
+            shortcuts,
+            simplify,
+            certify,
+        };
+        let env = self.inner.clone();
+        let plan = detached(py, move || rrt_connect(&env, &qa, &qb, &m, &opts))?
+            .map_err(|e| to_py_err(py, e))?;
+        let status = match plan.status {
+            PlanStatus::Solved => "solved",
+            PlanStatus::InvalidStart(_) => "invalid-start",
+            PlanStatus::InvalidGoal(_) => "invalid-goal",
+            PlanStatus::Timeout => "timeout",
+            PlanStatus::MaxIterations => "max-iterations",
+        };
+        let k = plan.path.len();
+        let flat: Vec<f64> = plan.path.into_iter().flatten().collect();
+        let path = numpy::ndarray::Array2::from_shape_vec((k, nq), flat)
+            .expect("shape")
+            .into_pyarray(py);
+        let stats = pyo3::types::PyDict::new(py);
+        stats.set_item("raw_waypoints", plan.raw_waypoints)?;
+        stats.set_item("iterations", plan.iterations)?;
+        stats.set_item("nodes", plan.nodes)?;
+        stats.set_item("certificates", plan.certificates)?;
+        stats.set_item("search_s", plan.search_s)?;
+        stats.set_item("simplify_s", plan.simplify_s)?;
+        Ok((status, path, stats))
     }
 
     /// Certify many segments `qa[k] → qb[k]` (rayon): (safe (N,), evaluations (N,)).
