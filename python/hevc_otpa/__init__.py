@@ -47,6 +47,7 @@ _LAZY = {
     "TrackingResult": ("control", "TrackingResult"),
     "plan_trajectory": ("pipeline", "plan_trajectory"),
     "sim": ("sim", None),
+    "reproduce": ("reproduce", "reproduce"),
 }
 
 __all__ = [

@@ -388,6 +388,42 @@ def _plan_map(args) -> int:
     return 0
 
 
+def reproduce(args) -> int:
+    from .reproduce import reproduce as run
+    from .reproduce import sweep_dwa
+
+    if args.workers is not None and args.workers < 0:
+        raise _UsageError(f"--workers must be >= 0, got {args.workers}")
+    if args.sweep_dwa is not None:
+        if args.sweep_dwa < 1:
+            raise _UsageError(f"--sweep-dwa must be >= 1 episodes, got {args.sweep_dwa}")
+        path = sweep_dwa(
+            args.out,
+            episodes=args.sweep_dwa,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            seed=args.seed,
+        )
+        _say(f"DWA sweep: {path}")
+    res = run(
+        args.out,
+        quick=args.quick,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        seed=args.seed,
+        report_only=args.report_only,
+    )
+    c = res["counts"]
+    _say(
+        f"{c['ran']} chunks run, {c['done_before']} of {c['total']} were already done; "
+        f"{res['wall_s']:.0f} s"
+    )
+    for g in res["goals"]:
+        _say(f"  {g[0]}: {g[1]} — {g[2]}")
+    _say(f"wrote {res['results']}, {res['report']} and report.html")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     for stream in (sys.stdout, sys.stderr):  # Δ, τ, ² on a non-UTF-8 terminal
         reconfigure = getattr(stream, "reconfigure", None)
@@ -492,6 +528,38 @@ def main(argv: list[str] | None = None) -> int:
     sd.add_argument("--clearance", type=float, default=2.0, help="margin Δ in cells (default 2)")
     sd.add_argument("--out", default="hevc_otpa_street_demo", help="output directory")
     sd.set_defaults(fn=street_demo)
+
+    rp = sub.add_parser(
+        "reproduce",
+        help="the paper's Tables 1-3 for all five methods (Dask; resumable)",
+        description="Run the paper's evaluation (hevc_otpa.reproduce): Tables 1-3 for A*, "
+        "Theta*, RRT* (smoothed), Hybrid A*-DWA and HEVC-OTPA, as (method, workload, seed) "
+        "chunks on a Dask cluster. Writes OUT/results.parquet (one row per query, execution, "
+        "arm task or episode), OUT/report.md, OUT/report.html and the figures. Rerun with "
+        "the same --out to resume an interrupted run.",
+    )
+    rp.add_argument("--quick", action="store_true", help="a small sample (about a minute)")
+    rp.add_argument("--out", default="reproduce_out", help="output directory (reproduce_out)")
+    grp = rp.add_mutually_exclusive_group()
+    grp.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="LocalCluster processes (default: one per core); 0 = serial, in this process",
+    )
+    grp.add_argument("--scheduler", default=None, help="address of a running Dask scheduler")
+    rp.add_argument("--seed", type=int, default=0, help="base seed of every workload (0)")
+    rp.add_argument(
+        "--sweep-dwa",
+        type=int,
+        default=None,
+        metavar="EPISODES",
+        help="first run the DWA sweep with EPISODES episodes per configuration and density",
+    )
+    rp.add_argument(
+        "--report-only", action="store_true", help="rebuild the report from OUT/results.parquet"
+    )
+    rp.set_defaults(fn=reproduce)
 
     b = sub.add_parser("bench", help="benchmarks (see hevc_otpa.bench)", add_help=False)
     b.set_defaults(fn=None)

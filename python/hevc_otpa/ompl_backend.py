@@ -134,6 +134,7 @@ def plan_joint_path(
     simplify_time: float = 0.5,
     certify: Callable[[np.ndarray, np.ndarray], bool] | None = None,
     log_level: str = "warn",
+    iterations: int | None = None,
 ) -> OMPLResult:
     """Plan ``start → goal`` in the joint box ``[lower, upper]`` with OMPL.
 
@@ -161,6 +162,12 @@ def plan_joint_path(
         reduceVertices), stages started only within ``simplify_time`` seconds.
     certify : callable (q_a, q_b) -> bool, optional
         Final segment-by-segment re-certification (default: ``check_motion``).
+    iterations : int, optional
+        A deterministic budget instead of ``time_limit``: the planner stops
+        after this many evaluations of its termination condition (OMPL's
+        planners evaluate it once per iteration), and every simplification
+        stage runs (no ``simplify_time`` cut-off), so the same seed gives the
+        same path on any machine and under any load.
 
     Raises
     ------
@@ -184,6 +191,12 @@ def plan_joint_path(
         raise InvalidInputError(f"planner must be one of {PLANNERS}, got {planner!r}")
     if not (time_limit > 0):
         raise InvalidInputError(f"time_limit must be > 0, got {time_limit}")
+    if iterations is not None and (
+        isinstance(iterations, bool)
+        or not isinstance(iterations, (int, np.integer))
+        or iterations < 1
+    ):
+        raise InvalidInputError(f"iterations must be a positive integer, got {iterations!r}")
     for name, q in (("start", qs), ("goal", qg)):
         if not (np.isfinite(q).all() and np.all(q >= lo) and np.all(q <= hi)):
             raise InvalidInputError(f"{name} must be finite and inside the joint bounds")
@@ -239,15 +252,27 @@ def plan_joint_path(
     if planner == "rrtstar":
         ss.getProblemDefinition().setOptimizationObjective(ob.PathLengthOptimizationObjective(si))
     t1 = time.perf_counter()
-    status = ss.solve(ob.timedPlannerTerminationCondition(float(time_limit)))
+    if iterations is None:
+        ptc = ob.timedPlannerTerminationCondition(float(time_limit))
+    else:
+        count = [0]
+        limit = int(iterations)
+
+        def spent() -> bool:
+            count[0] += 1
+            return count[0] > limit
+
+        ptc = ob.PlannerTerminationCondition(spent)
+    status = ss.solve(ptc)
     stats["plan_s"] = time.perf_counter() - t1
     pdata = ob.PlannerData(si)
     p.getPlannerData(pdata)
     stats["vertices"] = int(pdata.numVertices())
     status_s = status.asString() if hasattr(status, "asString") else str(status)
     if not ss.haveExactSolutionPath():
+        budget = f"{time_limit:g} s" if iterations is None else f"{iterations} iterations"
         raise OMPLPlanningError(
-            f"OMPL {planner} found no exact joint-space path in {time_limit:g} s "
+            f"OMPL {planner} found no exact joint-space path in {budget} "
             f"(status: {status_s}; {stats['valid_calls']} state and "
             f"{stats['motion_calls']} motion checks)"
         )
@@ -261,9 +286,10 @@ def plan_joint_path(
         # ropeShortcutPath interpolates at a fine resolution: thousands of
         # motion checks (seconds with a certified check), so it is not used
         ps.reduceVertices(short)
-        if time.perf_counter() - t2 < simplify_time:
+        timed = iterations is None
+        if not timed or time.perf_counter() - t2 < simplify_time:
             ps.partialShortcutPath(short)
-        if time.perf_counter() - t2 < simplify_time:
+        if not timed or time.perf_counter() - t2 < simplify_time:
             ps.reduceVertices(short)
         stats["simplify_s"] = time.perf_counter() - t2
         candidates.append((_path_array(short, n), True))

@@ -190,6 +190,7 @@ def plan_trajectory(
     bounds: Any = None,
     grid: Any = None,
     method: str = "hevc",
+    search_options: dict | None = None,
     ee_clearance: float | None = None,
     keep_orientation: bool | None = None,
     ik_step: float = 0.005,
@@ -226,6 +227,9 @@ def plan_trajectory(
         A prebuilt 3D grid for the end-effector search (skips the grid stage).
     method : str
         End-effector planner (``ho.plan`` method), default ``"hevc"``.
+    search_options : dict, optional
+        Extra keyword arguments for that ``ho.plan`` call (limits such as
+        ``max_expansions``; RRT*: ``iterations``, ``seed``).
     ee_clearance : float, optional
         Margin of the end-effector point path (m).
     keep_orientation : bool, optional
@@ -331,7 +335,9 @@ def plan_trajectory(
     # -------------------------------------------------------------- search
     t0 = time.perf_counter()
     try:
-        res = plan(grid, p0, p_goal, method=method, clearance=float(ee_clearance))
+        res = plan(
+            grid, p0, p_goal, method=method, clearance=float(ee_clearance), **(search_options or {})
+        )
     except InvalidInputError as e:
         raise NoPathError(
             f"search: end-effector path endpoints invalid at ee_clearance "

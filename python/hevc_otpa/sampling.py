@@ -42,6 +42,7 @@ def plan_rrt(
     seed: int = 1,
     max_range: float | None = None,
     simplify: bool = True,
+    iterations: int | None = None,
 ) -> PlanResult:
     """Plan with OMPL on ``grid`` (2D or 3D) and return a certified ``PlanResult``.
 
@@ -49,7 +50,10 @@ def plan_rrt(
     ``timeout`` is the planning budget in seconds (default
     :data:`DEFAULT_TIMEOUT`), ``seed`` (> 0) seeds OMPL's process-global RNG,
     ``max_range`` is the tree's step in metres (OMPL's default: 20 % of the
-    box diagonal). Raises ``NoPathError`` when no path is found in the budget.
+    box diagonal). ``iterations`` replaces the time budget by a deterministic
+    one (planner iterations; ``timeout`` is then not used): same seed, same
+    path, whatever the machine's load. Raises ``NoPathError`` when no path is
+    found in the budget.
     """
     from .ompl_backend import OMPLPlanningError, plan_joint_path
 
@@ -95,6 +99,7 @@ def plan_rrt(
             max_range=max_range,
             simplify=simplify,
             log_level="none",
+            iterations=iterations,
         )
     except OMPLPlanningError as e:
         raise NoPathError(f"{method}: {e}") from None
@@ -116,7 +121,8 @@ def plan_rrt(
             "status": res.status,
             "plan_s": res.stats.get("plan_s"),
             "simplify_s": res.stats.get("simplify_s", 0.0),
-            "timeout": budget,
+            "timeout": budget if iterations is None else None,
+            "iterations": iterations,
             "seed": int(seed),
         },
     )

@@ -1,13 +1,15 @@
 """The dynamic window approach (Fox, Burgard & Thrun 1997) as a local planner.
 
-The robot is driven as a unicycle (signed speed v ∈ [−reverse_speed,
+The robot is a differential drive, driven as a unicycle (signed speed v ∈ [−reverse_speed,
 v_max] along its heading θ — backing up, as ROS's DWA allows with a
 negative minimum speed, is how a unicycle dodges without turning — turn
 rate ω) inside the same limits as every other executor: ``v ≤ v_max``,
 ``|ω| ≤ omega_max``, ``|dω/dt| ≤ alpha_max`` and — the 2D bound all robots
 share — the change of the velocity *vector* over a step at most
 ``a_max · dt``. Every control step the window of reachable (v, ω) is
-sampled, each pair is rolled out at constant (v, ω) over ``horizon``
+sampled — the window always contains the in-place rotations (v = 0) and
+the straight motions (ω = 0) it reaches, and backing up down to
+``−reverse_speed`` — each pair is rolled out at constant (v, ω) over ``horizon``
 seconds, rollouts whose clearance (static map exact via ``grid.clearance``,
 discs predicted at constant velocity; minus half the sample spacing, since
 D is 1-Lipschitz) falls below the robot radius, or that could not stop
@@ -36,8 +38,10 @@ class DWAConfig:
         Rollout duration and sample spacing, seconds.
     n_v, n_w : int
         Samples of the window in speed and turn rate.
-    progress, heading, clearance, velocity : float
-        Score weights (progress to the carrot; Fox et al.'s α, β, γ).
+    heading, clearance, velocity : float
+        Fox et al.'s weights α, β, γ.
+    progress : float
+        Weight δ of the progress-to-carrot term (0: the original objective).
     clearance_cap : float
         Clearance above ``R + clearance_cap`` (metres) scores 1.
     lookahead : float
@@ -66,12 +70,15 @@ def dwa_command(
     (v', ω') is then the rollout with the largest clearance (the caller
     compares it with braking)."""
     a, vmax = limits.a_max, limits.v_max
-    vs = np.linspace(max(-cfg.reverse_speed, v - a * dt), min(vmax, v + a * dt), cfg.n_v)
-    ws = np.linspace(
-        max(-limits.omega_max, w - limits.alpha_max * dt),
-        min(limits.omega_max, w + limits.alpha_max * dt),
-        cfg.n_w,
-    )
+    v_lo, v_hi = max(-cfg.reverse_speed, v - a * dt), min(vmax, v + a * dt)
+    vs = np.linspace(v_lo, v_hi, cfg.n_v)
+    if v_lo < 0.0 < v_hi:  # in-place rotation
+        vs = np.union1d(vs, [0.0])
+    w_lo = max(-limits.omega_max, w - limits.alpha_max * dt)
+    w_hi = min(limits.omega_max, w + limits.alpha_max * dt)
+    ws = np.linspace(w_lo, w_hi, cfg.n_w)
+    if w_lo < 0.0 < w_hi:  # straight motion
+        ws = np.union1d(ws, [0.0])
     V, W = (x.ravel() for x in np.meshgrid(vs, ws, indexing="ij"))
     # the 2D acceleration bound over this step (the same bound every robot has)
     th1 = theta + W * dt

@@ -62,8 +62,10 @@ The executor (the same for every planner)
   already scores every rollout against the predicted discs).
 * Planning time is measured (``Episode.planning_times``) but the simulated
   clock does not wait for the planner, so an episode is deterministic for a
-  given seed (for RRT*, given the same number of iterations in its
-  ``plan_timeout`` budget — the one non-deterministic input).
+  given seed — unless a wall-clock ``plan_timeout`` cuts a search short. For
+  bit-reproducible episodes set ``plan_timeout=None`` and give each planner
+  a deterministic budget in ``planner_options`` (``max_expansions``; RRT*:
+  ``iterations``), as :mod:`hevc_otpa.reproduce` does.
 """
 
 from __future__ import annotations
@@ -133,7 +135,7 @@ class ExecutorConfig:
     replan_interval: float = 0.3
     rejoin_margin: float = 1.0
     max_push: float = 0.6
-    plan_timeout: float = 0.05
+    plan_timeout: float | None = 0.05  # s per planner call; None: no wall-clock limit
     brake_margin: float = 0.03
     stuck_time: float = 2.0
     stuck_progress: float = 0.2

@@ -45,6 +45,18 @@ class TimedPath:
     v: np.ndarray
     t: np.ndarray
 
+    def __post_init__(self):
+        # per-segment constants of the time law, computed once: every control
+        # step samples the reference several times
+        k = len(self.t)
+        if k > 1:
+            ds = np.diff(self.s)
+            dt = np.diff(self.t)
+            self._acc = np.where(dt > 0, np.diff(self.v) / np.where(dt > 0, dt, 1), 0.0)
+            self._dt = dt
+            self._ds = ds
+            self._tang = np.diff(self.points, axis=0) / np.where(ds > 0, ds, 1)[:, None]
+
     @property
     def duration(self) -> float:
         return float(self.t[-1])
@@ -55,17 +67,17 @@ class TimedPath:
 
     def _state(self, times):
         k = len(self.t)
-        i = np.clip(np.searchsorted(self.t, times, side="right") - 1, 0, k - 2)
-        ds = self.s[i + 1] - self.s[i]
-        dt = self.t[i + 1] - self.t[i]
-        acc = np.where(dt > 0, (self.v[i + 1] - self.v[i]) / np.where(dt > 0, dt, 1), 0.0)
-        tau = np.clip(times - self.t[i], 0.0, dt)
+        i = np.minimum(np.maximum(np.searchsorted(self.t, times, side="right") - 1, 0), k - 2)
+        ds = self._ds[i]
+        dt = self._dt[i]
+        acc = self._acc[i]
+        tau = np.minimum(np.maximum(times - self.t[i], 0.0), dt)
         s = np.minimum(self.s[i] + self.v[i] * tau + 0.5 * acc * tau * tau, self.s[i + 1])
         v = self.v[i] + acc * tau
         end = times >= self.t[-1]
         s = np.where(end, self.s[-1], s)
         v = np.where(end, 0.0, v)
-        tang = (self.points[i + 1] - self.points[i]) / np.where(ds > 0, ds, 1)[:, None]
+        tang = self._tang[i]
         frac = np.where(ds > 0, (s - self.s[i]) / np.where(ds > 0, ds, 1), 1.0)
         pos = self.points[i] + frac[:, None] * (self.points[i + 1] - self.points[i])
         return pos, v[:, None] * tang, s
@@ -78,14 +90,16 @@ class TimedPath:
         if len(self.t) == 1:
             z = np.zeros((len(times), 2))
             return np.repeat(self.points, len(times), 0), z, z.copy(), np.zeros(len(times))
-        pos, vel, s = self._state(times)
         if not accel:
+            pos, vel, s = self._state(times)
             return pos, vel, np.zeros_like(vel), s
         h = 0.025
-        _, v1, _ = self._state(times + h)
-        _, v0, _ = self._state(np.maximum(times - h, 0.0))
+        n = len(times)
+        # one pass over [t, t + h, max(t − h, 0)]
+        pos, vel, s = self._state(np.concatenate([times, times + h, np.maximum(times - h, 0.0)]))
+        v1, v0 = vel[n : 2 * n], vel[2 * n :]
         span = np.where(times - h >= 0, 2 * h, h + times)[:, None]
-        return pos, vel, (v1 - v0) / span, s
+        return pos[:n], vel[:n], (v1 - v0) / span, s[:n]
 
     def locate(self, s) -> np.ndarray:
         """Points at arc lengths ``s`` (T,) → (T, 2)."""

@@ -1,0 +1,179 @@
+"""The paper's evaluation (Tables 1–3) as one reproducible, resumable run.
+
+``ho.reproduce(out)`` (or ``hevc-otpa reproduce``) runs every workload of
+:mod:`hevc_otpa.reproduce.workloads` for the five methods, as (method,
+workload, seed range) chunks on Dask (:mod:`~hevc_otpa.reproduce.runner`),
+streams the rows into ``<out>/parts/`` (:mod:`~hevc_otpa.reproduce.store`),
+merges them into ``<out>/results.parquet`` and writes ``report.md``,
+``report.html`` and the figures (:mod:`~hevc_otpa.reproduce.report`), with
+the paper's numbers and a verdict per claim (:mod:`~hevc_otpa.reproduce.claims`).
+
+The rows do not depend on the number of workers or on the order chunks run
+in: every random draw is seeded by the row's seed, and every planner's
+budget is counted in iterations/expansions, not seconds. Only the measured
+times (:data:`~hevc_otpa.reproduce.store.TIMING_COLUMNS`) differ between runs.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+from ..errors import InvalidInputError
+from . import report, store
+from .runner import run_chunks
+from .sweep import SWEEP, sweep_chunks
+from .workloads import BUDGET, METHODS, Chunk, Sizes, chunks, run_chunk
+
+__all__ = [
+    "BUDGET",
+    "METHODS",
+    "SWEEP",
+    "Chunk",
+    "Sizes",
+    "chunks",
+    "reproduce",
+    "run_chunk",
+    "sweep_dwa",
+]
+
+
+def _meta(out: Path, key: str, info: dict) -> dict:
+    path = out / "run.json"
+    meta = json.loads(path.read_text()) if path.exists() else {}
+    runs = meta.setdefault(key, [])
+    runs.append(info)
+    meta[f"{key}_wall_s"] = sum(r["wall_s"] for r in runs)
+    path.write_text(json.dumps(meta, indent=1))
+    return meta
+
+
+def reproduce(
+    out="reproduce_out",
+    *,
+    quick: bool = False,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    seed: int = 0,
+    sizes: Sizes | None = None,
+    progress: bool = True,
+    report_only: bool = False,
+) -> dict:
+    """Run (or resume) the paper's evaluation into ``out`` and write the report.
+
+    Parameters
+    ----------
+    out : path
+        Output folder (created); a folder from an interrupted run resumes.
+    quick : bool
+        A small sample of every workload (≈ 1 min on 2 cores) instead of the
+        full run (≥ 1,000 episodes per method and density).
+    workers : int, optional
+        Dask ``LocalCluster`` processes (default: one per core); 0 runs in
+        this process, serially.
+    scheduler : str, optional
+        Address of a running Dask scheduler (instead of ``workers``).
+    seed : int
+        Base seed of every workload.
+    sizes : Sizes, optional
+        Explicit workload sizes (overrides ``quick``).
+    report_only : bool
+        Only rebuild the report from an existing ``results.parquet``.
+
+    Returns
+    -------
+    dict
+        ``results`` (path), ``report`` (path), ``claims``, ``goals``,
+        ``counts`` (chunks total / done before / ran), ``wall_s``.
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    if sizes is None:
+        sizes = Sizes.quick() if quick else Sizes()
+    if not isinstance(sizes, Sizes):
+        raise InvalidInputError(f"sizes must be a reproduce.Sizes, got {type(sizes).__name__}")
+    try:
+        seed = int(seed)
+    except (TypeError, ValueError):
+        raise InvalidInputError(f"seed must be an integer, got {seed!r}") from None
+    todo = chunks(sizes, seed)
+    t0 = time.perf_counter()
+    counts = {"total": len(todo), "done_before": len(todo), "ran": 0}
+    if not report_only:
+        counts = run_chunks(
+            todo, sizes, out, workers=workers, scheduler=scheduler, progress=progress
+        )
+    elif not (out / "results.parquet").exists():
+        raise InvalidInputError(f"report_only: {out / 'results.parquet'} does not exist")
+    results = (
+        store.merge(out, [c.key for c in todo]) if not report_only else out / "results.parquet"
+    )
+    wall = time.perf_counter() - t0
+    meta = _meta(
+        out,
+        "runs",
+        {
+            "command": " ".join(["hevc-otpa", *sys.argv[1:]])
+            if "hevc-otpa" in sys.argv[0]
+            else "ho.reproduce",
+            "quick": bool(quick),
+            "workers": "scheduler"
+            if scheduler
+            else (os.cpu_count() if workers is None else workers),
+            "chunks_run": counts["ran"],
+            "wall_s": wall,
+            "cpus": os.cpu_count(),
+            "python": platform.python_version(),
+        },
+    )
+    last = meta["runs"][-1]
+    info = report.build(
+        results,
+        out,
+        meta={
+            "command": "hevc-otpa reproduce" + (" --quick" if quick else ""),
+            "wall_s": meta["runs_wall_s"],
+            "workers": last["workers"],
+        },
+        sweep=out / "dwa_sweep.parquet",
+    )
+    return {
+        "results": results,
+        "report": out / "report.md",
+        "claims": info["claims"],
+        "goals": info["goals"],
+        "counts": counts,
+        "wall_s": wall,
+    }
+
+
+def sweep_dwa(
+    out="reproduce_out",
+    *,
+    episodes: int = 30,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    seed: int = 0,
+    progress: bool = True,
+) -> Path:
+    """Run the DWA sweep (:mod:`hevc_otpa.reproduce.sweep`) into
+    ``<out>/dwa_sweep.parquet`` (resumable like :func:`reproduce`) → its path."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    todo = sweep_chunks(int(episodes), seed)
+    t0 = time.perf_counter()
+    run_chunks(todo, Sizes(), out, workers=workers, scheduler=scheduler, progress=progress)
+    keys = [c.key for c in todo]
+    tables = [store.read(store.part_path(out, k)) for k in keys]
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.concat_tables(tables).sort_by(store.SORT_KEYS)
+    path = out / "dwa_sweep.parquet"
+    pq.write_table(table, path)
+    _meta(out, "sweeps", {"episodes": int(episodes), "wall_s": time.perf_counter() - t0})
+    return path
