@@ -13,6 +13,8 @@ dt = 0.05 s), so a robot in that sliver next to a wall is not grazed here.
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -135,6 +137,7 @@ class DiscSet:
                 )
         self.reflect = np.array([d.mode != "constant" for d in discs], dtype=bool)
         self.walk = np.array([d.mode == "random_walk" for d in discs], dtype=bool)
+        self._walkers = [int(k) for k in np.flatnonzero(self.walk)]
         self.sigma = np.array([d.turn_sigma for d in discs], dtype=np.float64)
         self.rngs = [
             np.random.default_rng(d.seed if d.seed is not None else [int(seed), k])
@@ -148,11 +151,13 @@ class DiscSet:
         """Advance by ``dt`` seconds (in place)."""
         if len(self) == 0:
             return
-        for k in np.flatnonzero(self.walk):
-            speed = np.hypot(*self.u[k])
-            heading = np.arctan2(self.u[k, 1], self.u[k, 0])
-            heading += self.sigma[k] * np.sqrt(dt) * self.rngs[k].standard_normal()
-            self.u[k] = speed * np.cos(heading), speed * np.sin(heading)
+        for k in self._walkers:  # scalar math: a handful of discs, every control step
+            ux, uy = float(self.u[k, 0]), float(self.u[k, 1])
+            speed = math.hypot(ux, uy)
+            heading = math.atan2(uy, ux)
+            heading += float(self.sigma[k]) * math.sqrt(dt) * self.rngs[k].standard_normal()
+            self.u[k, 0] = speed * math.cos(heading)
+            self.u[k, 1] = speed * math.sin(heading)
         c = self.c + self.u * dt
         for _ in range(4):  # a fast disc may cross a narrow box more than once
             low = self.reflect[:, None] & (c < self.lo)
@@ -162,7 +167,7 @@ class DiscSet:
             c = np.where(low, 2 * self.lo - c, c)
             c = np.where(high, 2 * self.hi - c, c)
             self.u = np.where(low | high, -self.u, self.u)
-        self.c = np.clip(c, self.lo, self.hi, where=self.reflect[:, None], out=c)
+        self.c = np.where(self.reflect[:, None], np.minimum(np.maximum(c, self.lo), self.hi), c)
 
     def predict(self, tau) -> np.ndarray:
         """Constant-velocity prediction of the centres at times ``tau`` (T,) ahead

@@ -87,6 +87,8 @@ class TimedPath:
         acceleration (T, 2) (central difference of the velocity over ±25 ms, so it
         includes the centripetal part; zeros if not ``accel``), arc length (T,)."""
         times = np.atleast_1d(np.asarray(times, dtype=np.float64))
+        if len(times) == 1 and len(self.t) > 1:  # the controller's per-step call
+            return self._sample1(float(times[0]), accel)
         if len(self.t) == 1:
             z = np.zeros((len(times), 2))
             return np.repeat(self.points, len(times), 0), z, z.copy(), np.zeros(len(times))
@@ -100,6 +102,37 @@ class TimedPath:
         v1, v0 = vel[n : 2 * n], vel[2 * n :]
         span = np.where(times - h >= 0, 2 * h, h + times)[:, None]
         return pos[:n], vel[:n], (v1 - v0) / span, s[:n]
+
+    def _state1(self, t: float) -> tuple[float, float, float, float, float]:
+        """:meth:`_state` at one time, in scalar arithmetic → (x, y, vx, vy, s)."""
+        k = len(self.t)
+        i = min(max(int(np.searchsorted(self.t, t, side="right")) - 1, 0), k - 2)
+        dt = float(self._dt[i])
+        acc = float(self._acc[i])
+        t0, s0, s1, v0 = float(self.t[i]), float(self.s[i]), float(self.s[i + 1]), float(self.v[i])
+        tau = min(max(t - t0, 0.0), dt)
+        s = min(s0 + v0 * tau + 0.5 * acc * tau * tau, s1)
+        v = v0 + acc * tau
+        if t >= float(self.t[-1]):
+            s, v = float(self.s[-1]), 0.0
+        ds = float(self._ds[i])
+        frac = (s - s0) / ds if ds > 0 else 1.0
+        p0, p1 = self.points[i], self.points[i + 1]
+        x = float(p0[0]) + frac * (float(p1[0]) - float(p0[0]))
+        y = float(p0[1]) + frac * (float(p1[1]) - float(p0[1]))
+        tx, ty = float(self._tang[i, 0]), float(self._tang[i, 1])
+        return x, y, v * tx, v * ty, s
+
+    def _sample1(self, t: float, accel: bool):
+        x, y, vx, vy, s = self._state1(t)
+        pos, vel = np.array([[x, y]]), np.array([[vx, vy]])
+        if not accel:
+            return pos, vel, np.zeros((1, 2)), np.array([s])
+        h = 0.025
+        _, _, ax, ay, _ = self._state1(t + h)
+        _, _, bx, by, _ = self._state1(max(t - h, 0.0))
+        span = 2 * h if t - h >= 0 else h + t
+        return pos, vel, np.array([[(ax - bx) / span, (ay - by) / span]]), np.array([s])
 
     def locate(self, s) -> np.ndarray:
         """Points at arc lengths ``s`` (T,) → (T, 2)."""
