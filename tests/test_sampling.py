@@ -93,3 +93,22 @@ def test_3d_rrt_connect_delta_safe():
             continue
         assert abs(r.min_clearance - brute.path_min_clearance(g, r.path)) <= 1e-9
         assert r.min_clearance >= delta - 1e-12
+
+
+def test_iteration_budget_is_deterministic_and_certified():
+    """``iterations`` replaces the wall-clock budget: same seed, same path, at any load."""
+    res = 0.1
+    g = ho.OccupancyGrid(ho.maps.random_map("moderate", (40, 36), seed=4), res)
+    starts, goals = ho.maps.random_queries(g, 3, clearance=res, seed=5)
+    for k, (a, b) in enumerate(zip(starts, goals, strict=True)):
+        runs = [
+            ho.plan(g, a, b, method="rrt*", clearance=res, iterations=3000, seed=k + 1)
+            for _ in range(2)
+        ]
+        np.testing.assert_array_equal(runs[0].path, runs[1].path)
+        assert runs[0].nodes_expanded == runs[1].nodes_expanded
+        assert runs[0].extra["iterations"] == 3000 and runs[0].extra["timeout"] is None
+        assert brute.is_delta_safe(g, runs[0].path, res)
+    for bad in (0, -3, 2.5, True):
+        with pytest.raises(ValueError, match="iterations must be a positive integer"):
+            ho.plan(g, starts[0], goals[0], method="rrt*", clearance=res, iterations=bad)

@@ -325,3 +325,30 @@ def test_hybrid_astar_runs_under_dwa(monkeypatch):
     assert ep.local == "dwa" and ep.success
     assert seen[0] == pytest.approx(np.arctan2(4.4, 4.6))
     check_limits(ep)
+
+
+def test_dwa_window_contains_in_place_rotation():
+    """A robot at rest between two walls 1 cm beyond its radius, ahead and
+    behind: every rollout with v ≠ 0 comes closer than R, so the only
+    admissible commands are rotations on the spot (v = 0) — which the window
+    must contain; in the open with only the velocity term it drives straight."""
+    from hevc_otpa.sim.dwa import DWAConfig, dwa_command
+    from hevc_otpa.sim.obstacles import DiscSet
+
+    occ = np.zeros((48, 48), dtype=bool)
+    occ[21, :] = occ[26, :] = True  # walls x ∈ [2.625, 2.75] and [3.25, 3.375]
+    g = ho.OccupancyGrid(occ, 0.125)
+    p = np.array([3.0, 3.0])
+    discs = DiscSet([], g.bounds)
+    lim = Limits()
+    cfg = DWAConfig()
+    v, w, ok = dwa_command(
+        p, 0.0, 0.0, 0.0, p + [0.0, 2.0], p + [0.0, 2.0], g, discs, 0.24, lim, 0.05, cfg
+    )
+    assert ok and v == 0.0 and w > 0  # turning toward the carrot on the left
+    speed_only = DWAConfig(progress=0.0, heading=0.0, clearance=0.0, velocity=1.0)
+    g = open_grid()
+    v, w, ok = dwa_command(
+        p, 0.0, 0.5, 0.0, p + [3.0, 0.0], p + [3.0, 0.0], g, discs, 0.2, lim, 0.05, speed_only
+    )
+    assert ok and v > 0.5 and w == 0.0

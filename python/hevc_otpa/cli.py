@@ -405,22 +405,32 @@ def reproduce(args) -> int:
             seed=args.seed,
         )
         _say(f"DWA sweep: {path}")
+    from .reproduce import METHODS
+
+    methods = METHODS if args.methods is None else tuple(args.methods.split(","))
     res = run(
         args.out,
         quick=args.quick,
+        methods=methods,
         workers=args.workers,
         scheduler=args.scheduler,
         seed=args.seed,
         report_only=args.report_only,
     )
     c = res["counts"]
-    _say(
-        f"{c['ran']} chunks run, {c['done_before']} of {c['total']} were already done; "
-        f"{res['wall_s']:.0f} s"
+    print(
+        f"{c['ran']} chunks run, {c['done_before']} of {c['total']} were already done "
+        f"({res['wall_s']:.0f} s)"
     )
-    for g in res["goals"]:
-        _say(f"  {g[0]}: {g[1]} — {g[2]}")
-    _say(f"wrote {res['results']}, {res['report']} and report.html")
+    verdicts: dict[str, int] = {}
+    for cl in res["claims"]:
+        verdicts[cl["verdict"]] = verdicts.get(cl["verdict"], 0) + 1
+    print("claims: " + ", ".join(f"{n} {v}" for v, n in sorted(verdicts.items())))
+    for g in res["goals"][:2]:
+        print(f"{g[0]}: {g[1]} ({g[2]})")
+    met = sum(g[2] == "met" for g in res["goals"][2:])
+    print(f"HEVC ahead of a baseline beyond the CI: {met} of {len(res['goals'][2:])} cells")
+    print(f"wrote {res['results']}, {res['report']}, report.html and the figures")
     return 0
 
 
@@ -549,6 +559,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     grp.add_argument("--scheduler", default=None, help="address of a running Dask scheduler")
     rp.add_argument("--seed", type=int, default=0, help="base seed of every workload (0)")
+    rp.add_argument(
+        "--methods",
+        default=None,
+        help="comma-separated subset of astar,theta*,rrt*,hybrid-astar,hevc (default: all)",
+    )
     rp.add_argument(
         "--sweep-dwa",
         type=int,

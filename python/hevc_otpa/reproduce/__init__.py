@@ -60,6 +60,7 @@ def reproduce(
     scheduler: str | None = None,
     seed: int = 0,
     sizes: Sizes | None = None,
+    methods=METHODS,
     progress: bool = True,
     report_only: bool = False,
 ) -> dict:
@@ -81,6 +82,9 @@ def reproduce(
         Base seed of every workload.
     sizes : Sizes, optional
         Explicit workload sizes (overrides ``quick``).
+    methods : sequence of str
+        A subset of :data:`METHODS` (default: all five); a later run with
+        more methods in the same ``out`` reuses the finished chunks.
     report_only : bool
         Only rebuild the report from an existing ``results.parquet``.
 
@@ -100,7 +104,11 @@ def reproduce(
         seed = int(seed)
     except (TypeError, ValueError):
         raise InvalidInputError(f"seed must be an integer, got {seed!r}") from None
-    todo = chunks(sizes, seed)
+    methods = tuple(methods)
+    unknown = [m for m in methods if m not in METHODS]
+    if unknown or not methods:
+        raise InvalidInputError(f"methods must be a non-empty subset of {METHODS}, got {methods}")
+    todo = chunks(sizes, seed, methods)
     t0 = time.perf_counter()
     counts = {"total": len(todo), "done_before": len(todo), "ran": 0}
     if not report_only:

@@ -21,19 +21,11 @@ __all__ = ["SWEEP", "sweep_chunks"]
 SWEEP: tuple[dict, ...] = (
     {},
     {"progress": 0.0},  # the original objective: heading, clearance, velocity only
-    {"progress": 0.0, "heading": 0.8},
-    {"heading": 0.1},
     {"heading": 0.8},
-    {"clearance": 0.05},
     {"clearance": 0.5},
-    {"velocity": 0.1},
     {"velocity": 0.6},
-    {"horizon": 1.0},
     {"horizon": 2.5},
-    {"reverse_speed": 0.0},
     {"reverse_speed": 0.6},
-    {"n_w": 21, "n_v": 9},
-    {"clearance_cap": 1.2, "clearance": 0.4},
 )
 
 

@@ -14,7 +14,6 @@ dt = 0.05 s), so a robot in that sliver next to a wall is not grazed here.
 from __future__ import annotations
 
 import math
-
 from dataclasses import dataclass
 
 import numpy as np
