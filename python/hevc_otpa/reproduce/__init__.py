@@ -115,11 +115,15 @@ def reproduce(
         counts = run_chunks(
             todo, sizes, out, workers=workers, scheduler=scheduler, progress=progress
         )
-    elif not (out / "results.parquet").exists():
-        raise InvalidInputError(f"report_only: {out / 'results.parquet'} does not exist")
-    results = (
-        store.merge(out, [c.key for c in todo]) if not report_only else out / "results.parquet"
-    )
+    keys = [c.key for c in todo]
+    done = sum(store.part_path(out, k).exists() for k in keys)
+    if report_only and done == 0:
+        raise InvalidInputError(
+            f"report_only: no finished chunk in {out / 'parts'} "
+            "(results.parquet does not exist yet)"
+        )
+    # report_only on a run in progress: the chunks finished so far
+    results = store.merge(out, keys, partial=report_only)
     wall = time.perf_counter() - t0
     meta = _meta(
         out,
@@ -146,6 +150,8 @@ def reproduce(
             "command": "hevc-otpa reproduce" + (" --quick" if quick else ""),
             "wall_s": meta["runs_wall_s"],
             "workers": last["workers"],
+            "chunks_done": done if report_only else len(keys),
+            "chunks_total": len(keys),
         },
         sweep=out / "dwa_sweep.parquet",
     )

@@ -457,6 +457,15 @@ def build(results: Path, out: Path, meta: dict | None = None, sweep: Path | None
             "(EDT, HEVC lattice) is excluded for all.",
         )
     )
+    if meta.get("chunks_done", 0) < meta.get("chunks_total", 0):
+        blocks.append(
+            (
+                "p",
+                f"**Partial run: {meta['chunks_done']} of {meta['chunks_total']} chunks "
+                "finished** (chunks run round robin over the workload × method cells, so "
+                "every cell is sampled evenly); rerun the same command to resume.",
+            )
+        )
     claims = evaluate(table)
     blocks.append(("h2", "Claims and verdicts"))
     blocks.append(

@@ -45,6 +45,11 @@ def run_chunks(
     if len(set(keys)) != len(keys):
         raise InvalidInputError("chunk keys must be unique")
     todo = [c for c in chunks if not store.part_path(out, c.key).exists()]
+    # round robin over the (workload, method) cells, big chunks first within a
+    # round: a run stopped early has every cell sampled evenly, and the last
+    # chunks to finish are short. The order only changes when rows are
+    # written, never what they contain.
+    todo.sort(key=lambda c: (c.lo, -_cost(c)))
     counts = {"total": len(chunks), "done_before": len(chunks) - len(todo), "ran": 0}
     if not todo:
         return counts
@@ -94,9 +99,7 @@ def _run_dask(todo, sizes, workers, scheduler, finished) -> None:
         )
         client = Client(cluster)
     try:
-        # big chunks first so the last ones to finish are short; the order
-        # only changes when rows are written, never what they contain
-        order = sorted(todo, key=_cost, reverse=True)
+        order = todo
         futures = [
             client.submit(_task, c, sizes, key=f"reproduce-{c.key}", pure=False) for c in order
         ]

@@ -97,8 +97,11 @@ def read(path) -> pa.Table:
     return pq.read_table(path, schema=SCHEMA)
 
 
-def merge(out: Path, keys: list[str]) -> Path:
-    """Concatenate the parts ``keys`` into ``<out>/results.parquet`` (sorted)."""
+def merge(out: Path, keys: list[str], partial: bool = False) -> Path:
+    """Concatenate the parts ``keys`` into ``<out>/results.parquet`` (sorted);
+    ``partial``: skip the parts that do not exist yet (a run in progress)."""
+    if partial:
+        keys = [k for k in keys if part_path(out, k).exists()]
     tables = [read(part_path(out, k)) for k in keys]
     table = pa.concat_tables(tables) if tables else SCHEMA.empty_table()
     table = table.sort_by(SORT_KEYS)
