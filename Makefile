@@ -6,7 +6,7 @@ VENV    := .venv
 VPY     := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed
 
-.PHONY: demo test bench bench-full build venv lint fmt clean
+.PHONY: demo test bench bench-full reproduce reproduce-quick build venv lint fmt clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -40,6 +40,14 @@ bench: build
 # The full success-rate table of BENCHMARKS.md (200 episodes per cell, ~12 min on 2 cores).
 bench-full: build
 	$(VPY) benches/success_rate.py --trials 200 --jobs 2 --out bench_out/success_rate
+
+# The paper's Tables 1-3 for all five methods (hevc_otpa.reproduce): Dask LocalCluster,
+# one worker per core, resumable; writes reproduce_out/report.md, report.html, results.parquet.
+reproduce: build
+	$(VENV)/bin/hevc-otpa reproduce --out reproduce_out
+
+reproduce-quick: build
+	$(VENV)/bin/hevc-otpa reproduce --quick --out reproduce_out/quick
 
 lint:
 	cargo fmt --all -- --check
