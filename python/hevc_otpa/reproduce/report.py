@@ -266,6 +266,24 @@ def certified(rows) -> list[list[str]]:
     return out
 
 
+def cpu_table(rows) -> list[list[str]]:
+    """Minutes of row wall time per (kind, method)."""
+    body = []
+    total = {m: 0.0 for m in METHODS}
+    for kind in ("plan", "execute", "arm", "episode"):
+        line = [kind]
+        for m in METHODS:
+            t = sum(r["wall_ms"] or 0.0 for r in rows if r["kind"] == kind and r["method"] == m)
+            total[m] += t
+            line.append(f"{t / 6e4:.1f}")
+        line.append(f"{sum(float(x) for x in line[1:]):.1f}")
+        body.append(line)
+    body.append(
+        ["all", *[f"{total[m] / 6e4:.1f}" for m in METHODS], f"{sum(total.values()) / 6e4:.1f}"]
+    )
+    return body
+
+
 def summary(table: pa.Table) -> dict:
     """The headline figures (README, report intro)."""
     rows = _rows(table)
@@ -573,6 +591,15 @@ def build(results: Path, out: Path, meta: dict | None = None, sweep: Path | None
                 ],
             )
         )
+    blocks.append(("h2", "Where the time goes"))
+    blocks.append(
+        (
+            "p",
+            "Sum of the rows' wall time (`wall_ms`, one process each; minutes) per workload and "
+            "method — the CPU the run needs, whatever the number of workers:",
+        )
+    )
+    blocks.append(("table", ["workload", *[LABELS[m] for m in METHODS], "all"], cpu_table(rows)))
     blocks.append(("h2", "Metric definitions (`hevc_otpa.metrics.METRICS`)"))
     blocks.append(
         (
