@@ -358,7 +358,9 @@ def _figures(rows, out: Path, sweep_rows) -> list[tuple[str, str]]:
                 and (r["workload"], r["map_id"], r["seed"], r["delta_m"]) in base
             ]
             if ratio:
-                axes[1].hist(ratio, bins=40, histtype="step", label=LABELS[m])
+                axes[1].hist(
+                    ratio, bins=40, histtype="step", label=LABELS[m], color=f"C{METHODS.index(m)}"
+                )
         axes[1].axvline(0.83, color="k", ls="--", lw=1, label="paper: −17 %")
         axes[1].set_xlabel("path length / A*'s on the same query")
         axes[1].legend(fontsize=7)
