@@ -180,14 +180,9 @@ def sweep_dwa(
     out.mkdir(parents=True, exist_ok=True)
     todo = sweep_chunks(int(episodes), seed)
     t0 = time.perf_counter()
-    run_chunks(todo, Sizes(), out, workers=workers, scheduler=scheduler, progress=progress)
-    keys = [c.key for c in todo]
-    tables = [store.read(store.part_path(out, k)) for k in keys]
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    table = pa.concat_tables(tables).sort_by(store.SORT_KEYS)
-    path = out / "dwa_sweep.parquet"
-    pq.write_table(table, path)
+    try:
+        run_chunks(todo, Sizes(), out, workers=workers, scheduler=scheduler, progress=progress)
+    finally:  # an interrupted sweep still shows what it finished
+        path = store.merge(out, [c.key for c in todo], partial=True, name="dwa_sweep.parquet")
     _meta(out, "sweeps", {"episodes": int(episodes), "wall_s": time.perf_counter() - t0})
     return path

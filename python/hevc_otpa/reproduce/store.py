@@ -97,16 +97,16 @@ def read(path) -> pa.Table:
     return pq.read_table(path, schema=SCHEMA)
 
 
-def merge(out: Path, keys: list[str], partial: bool = False) -> Path:
-    """Concatenate the parts ``keys`` into ``<out>/results.parquet`` (sorted);
+def merge(out: Path, keys: list[str], partial: bool = False, name: str = "results.parquet") -> Path:
+    """Concatenate the parts ``keys`` into ``<out>/<name>`` (sorted);
     ``partial``: skip the parts that do not exist yet (a run in progress)."""
     if partial:
         keys = [k for k in keys if part_path(out, k).exists()]
     tables = [read(part_path(out, k)) for k in keys]
     table = pa.concat_tables(tables) if tables else SCHEMA.empty_table()
     table = table.sort_by(SORT_KEYS)
-    path = Path(out) / "results.parquet"
-    tmp = path.with_name(".results.parquet.tmp")
+    path = Path(out) / name
+    tmp = path.with_name(f".{name}.tmp")
     pq.write_table(table, tmp)
     os.replace(tmp, path)
     return path
