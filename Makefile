@@ -41,7 +41,7 @@ bench: build
 bench-full: build
 	$(VPY) benches/success_rate.py --trials 200 --jobs 2 --out bench_out/success_rate
 
-# The paper's Tables 1-3 for all five methods (hevc_otpa.reproduce): Dask LocalCluster,
+# The paper's Tables 1-3 for all five methods (hevc_otpa.reproduction): Dask LocalCluster,
 # one worker per core, resumable; writes reproduce_out/report.md, report.html, results.parquet.
 reproduce: build
 	$(VENV)/bin/hevc-otpa reproduce --out reproduce_out

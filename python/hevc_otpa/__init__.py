@@ -47,7 +47,7 @@ _LAZY = {
     "TrackingResult": ("control", "TrackingResult"),
     "plan_trajectory": ("pipeline", "plan_trajectory"),
     "sim": ("sim", None),
-    "reproduce": ("reproduce", "reproduce"),
+    "reproduce": ("reproduction", "reproduce"),
 }
 
 __all__ = [

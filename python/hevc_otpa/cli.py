@@ -389,8 +389,8 @@ def _plan_map(args) -> int:
 
 
 def reproduce(args) -> int:
-    from .reproduce import reproduce as run
-    from .reproduce import sweep_dwa
+    from .reproduction import reproduce as run
+    from .reproduction import sweep_dwa
 
     if args.workers is not None and args.workers < 0:
         raise _UsageError(f"--workers must be >= 0, got {args.workers}")
@@ -405,7 +405,7 @@ def reproduce(args) -> int:
             seed=args.seed,
         )
         _say(f"DWA sweep: {path}")
-    from .reproduce import METHODS
+    from .reproduction import METHODS
 
     methods = METHODS if args.methods is None else tuple(args.methods.split(","))
     res = run(
@@ -542,7 +542,7 @@ def main(argv: list[str] | None = None) -> int:
     rp = sub.add_parser(
         "reproduce",
         help="the paper's Tables 1-3 for all five methods (Dask; resumable)",
-        description="Run the paper's evaluation (hevc_otpa.reproduce): Tables 1-3 for A*, "
+        description="Run the paper's evaluation (hevc_otpa.reproduction): Tables 1-3 for A*, "
         "Theta*, RRT* (smoothed), Hybrid A*-DWA and HEVC-OTPA, as (method, workload, seed) "
         "chunks on a Dask cluster. Writes OUT/results.parquet (one row per query, execution, "
         "arm task or episode), OUT/report.md, OUT/report.html and the figures. Rerun with "

@@ -22,7 +22,7 @@ recorded every ``dt`` seconds, the velocity constant over each step):
   negative work both cost — no regeneration)
 
 :data:`METRICS` lists every metric the paper's tables use (the columns of
-``hevc_otpa.reproduce``'s results) with its unit, formula and source.
+``hevc_otpa.reproduction``'s results) with its unit, formula and source.
 """
 
 from __future__ import annotations

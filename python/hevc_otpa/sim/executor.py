@@ -65,7 +65,7 @@ The executor (the same for every planner)
   given seed — unless a wall-clock ``plan_timeout`` cuts a search short. For
   bit-reproducible episodes set ``plan_timeout=None`` and give each planner
   a deterministic budget in ``planner_options`` (``max_expansions``; RRT*:
-  ``iterations``), as :mod:`hevc_otpa.reproduce` does.
+  ``iterations``), as :mod:`hevc_otpa.reproduction` does.
 """
 
 from __future__ import annotations

@@ -24,9 +24,9 @@ from scipy import stats as sps
 
 import hevc_otpa as ho
 from hevc_otpa import metrics
-from hevc_otpa.reproduce import Sizes, claims, store
-from hevc_otpa.reproduce.stats import ratio_change, wilson
-from hevc_otpa.reproduce.workloads import ARM_METHODS, DENSITIES, METHODS
+from hevc_otpa.reproduction import Sizes, claims, store
+from hevc_otpa.reproduction.stats import ratio_change, wilson
+from hevc_otpa.reproduction.workloads import ARM_METHODS, DENSITIES, METHODS
 
 CLI = [sys.executable, "-m", "hevc_otpa.cli"]
 
@@ -168,6 +168,10 @@ def test_report_recomputed_from_rows(serial):
         y = [h[k] for k in common]
         x = [b[k] for k in common]
         n = len(x)
+        nums = [float(v) for v in re.findall(r"[-+]?\d+\.\d", line[2])]
+        if n < 2:  # no interval from one pair
+            assert "inf" in line[2] and line[4] == "**not measured**"
+            continue
         if c.metric == "success":
             d = [p - q for p, q in zip(y, x, strict=True)]
             m = sum(d) / n
@@ -182,7 +186,6 @@ def test_report_recomputed_from_rows(serial):
             sxy = sum((p - mx) * (q - my) for p, q in zip(x, y, strict=True)) / (n - 1)
             se = math.sqrt(max(0.0, syy - 2 * r * sxy + r * r * sxx) / n) / mx
             lo, hi = m - 1.96 * se, m + 1.96 * se
-        nums = [float(v) for v in re.findall(r"[-+]?\d+\.\d", line[2])]
         assert nums[0] == pytest.approx(100 * m, abs=0.051), (c.id, line[2])
         if math.isfinite(lo):
             assert nums[1] == pytest.approx(100 * lo, abs=0.06), (c.id, line[2])

@@ -2,7 +2,7 @@
 
 Every number in the report is an aggregate of rows of the results table —
 means over the rows a method completed, success rates over every episode,
-and the claims' paired comparisons (:mod:`hevc_otpa.reproduce.claims`) —
+and the claims' paired comparisons (:mod:`hevc_otpa.reproduction.claims`) —
 so anyone can recompute it from the Parquet file.
 """
 
@@ -266,6 +266,18 @@ def certified(rows) -> list[list[str]]:
     return out
 
 
+def energy_table(rows) -> list[list[str]]:
+    """Per method: energy and cycle time of the static executions, the episodes, the arm."""
+    body = []
+    for m in METHODS:
+        line = [LABELS[m]]
+        for kind in ("execute", "episode", "arm"):
+            ok = [r for r in rows if r["kind"] == kind and r["method"] == m and r["success"]]
+            line += [_f(_mean(r["energy_j"] for r in ok)), _f(_mean(r["cycle_time_s"] for r in ok))]
+        body.append(line)
+    return body
+
+
 def cpu_table(rows) -> list[list[str]]:
     """Minutes of row wall time per (kind, method)."""
     body = []
@@ -459,7 +471,7 @@ def build(results: Path, out: Path, meta: dict | None = None, sweep: Path | None
             f"Command: `{meta.get('command', 'hevc-otpa reproduce')}`. "
             f"{len(rows):,} rows in `results.parquet` (one per query, execution, arm task or "
             "episode, with its seed); every number below is computed from those rows "
-            "(`hevc_otpa.reproduce.report`). "
+            "(`hevc_otpa.reproduction.report`). "
             + (
                 f"Run time {meta['wall_s'] / 60:.1f} min ({_workers(meta.get('workers'))}). "
                 if "wall_s" in meta
@@ -575,6 +587,29 @@ def build(results: Path, out: Path, meta: dict | None = None, sweep: Path | None
     blocks.append(("table", ["method", *DENSITIES], rt))
     blocks.append(("p", "Success under four moving discs, 95 % Wilson interval:"))
     blocks.append(("table", ["method", *DENSITIES, "all", "paper"], sr))
+    blocks.append(
+        (
+            "p",
+            "Energy and cycle time (means over completed runs): the disc robot's static "
+            "executions (all densities), its episodes under moving discs (successful ones) "
+            "and the arm:",
+        )
+    )
+    blocks.append(
+        (
+            "table",
+            [
+                "method",
+                "disc energy (J)",
+                "disc cycle time (s)",
+                "episodes: energy (J)",
+                "episodes: cycle time (s)",
+                "arm energy (J)",
+                "arm cycle time (s)",
+            ],
+            energy_table(rows),
+        )
+    )
     if sweep_rows:
         blocks.append(("h2", "The DWA sweep (Hybrid A*-DWA's tuning)"))
         blocks.append(

@@ -1,17 +1,17 @@
 """The paper's evaluation (Tables 1–3) as one reproducible, resumable run.
 
 ``ho.reproduce(out)`` (or ``hevc-otpa reproduce``) runs every workload of
-:mod:`hevc_otpa.reproduce.workloads` for the five methods, as (method,
-workload, seed range) chunks on Dask (:mod:`~hevc_otpa.reproduce.runner`),
-streams the rows into ``<out>/parts/`` (:mod:`~hevc_otpa.reproduce.store`),
+:mod:`hevc_otpa.reproduction.workloads` for the five methods, as (method,
+workload, seed range) chunks on Dask (:mod:`~hevc_otpa.reproduction.runner`),
+streams the rows into ``<out>/parts/`` (:mod:`~hevc_otpa.reproduction.store`),
 merges them into ``<out>/results.parquet`` and writes ``report.md``,
-``report.html`` and the figures (:mod:`~hevc_otpa.reproduce.report`), with
-the paper's numbers and a verdict per claim (:mod:`~hevc_otpa.reproduce.claims`).
+``report.html`` and the figures (:mod:`~hevc_otpa.reproduction.report`), with
+the paper's numbers and a verdict per claim (:mod:`~hevc_otpa.reproduction.claims`).
 
 The rows do not depend on the number of workers or on the order chunks run
 in: every random draw is seeded by the row's seed, and every planner's
 budget is counted in iterations/expansions, not seconds. Only the measured
-times (:data:`~hevc_otpa.reproduce.store.TIMING_COLUMNS`) differ between runs.
+times (:data:`~hevc_otpa.reproduction.store.TIMING_COLUMNS`) differ between runs.
 """
 
 from __future__ import annotations
@@ -174,7 +174,7 @@ def sweep_dwa(
     seed: int = 0,
     progress: bool = True,
 ) -> Path:
-    """Run the DWA sweep (:mod:`hevc_otpa.reproduce.sweep`) into
+    """Run the DWA sweep (:mod:`hevc_otpa.reproduction.sweep`) into
     ``<out>/dwa_sweep.parquet`` (resumable like :func:`reproduce`) → its path."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

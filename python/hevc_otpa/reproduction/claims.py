@@ -200,6 +200,29 @@ CLAIMS: tuple[Claim, ...] = (
     ),
     *(
         Claim(
+            f"arm-{metric.split('_')[0]}-{b.rstrip('*')}",
+            f"arm: {what} {100 * paper:+.0f} % vs {'A*' if b == 'astar' else 'Theta*'}".replace(
+                "-", "−"
+            ),
+            "arm",
+            metric,
+            b,
+            paper,
+            "the arm's end-effector path goes through the same IK, smoothing QP "
+            "(min ∫‖θ''‖², which reshapes the joint path whatever the search returned) and "
+            "TOPP-RA retiming for every planner, so the search's path shape is mostly smoothed "
+            "away",
+        )
+        for metric, what, pa_, pt in (
+            ("curvature_var", "curvature variance", -0.41, -0.29),
+            ("tracking_error_cm", "tracking error", -0.42, -0.31),
+            ("energy_j", "energy", -0.22, -0.16),
+            ("cycle_time_s", "cycle time", -0.27, -0.18),
+        )
+        for b, paper in (("astar", pa_), ("theta*", pt))
+    ),
+    *(
+        Claim(
             f"success-{b}",
             f"success {PAPER['table3']['hevc'][3]} % vs {PAPER['table3'][b][3]} % ({b})",
             "episode",
