@@ -418,10 +418,13 @@ def reproduce(args) -> int:
         report_only=args.report_only,
     )
     c = res["counts"]
-    print(
-        f"{c['ran']} chunks run, {c['done_before']} of {c['total']} were already done "
-        f"({res['wall_s']:.0f} s)"
-    )
+    if args.report_only:
+        print(f"report only: {c['done_before']} of {c['total']} chunks finished")
+    else:
+        print(
+            f"{c['ran']} chunks run, {c['done_before']} of {c['total']} were already done "
+            f"({res['wall_s']:.0f} s)"
+        )
     verdicts: dict[str, int] = {}
     for cl in res["claims"]:
         verdicts[cl["verdict"]] = verdicts.get(cl["verdict"], 0) + 1

@@ -42,14 +42,33 @@ __all__ = [
 ]
 
 
-def _meta(out: Path, key: str, info: dict) -> dict:
-    path = out / "run.json"
-    meta = json.loads(path.read_text()) if path.exists() else {}
-    runs = meta.setdefault(key, [])
-    runs.append(info)
-    meta[f"{key}_wall_s"] = sum(r["wall_s"] for r in runs)
-    path.write_text(json.dumps(meta, indent=1))
-    return meta
+class _RunLog:
+    """``<out>/run.json``: one entry per invocation under ``key``, its wall time
+    updated after every finished chunk (so a killed run keeps its time)."""
+
+    def __init__(self, out: Path, key: str, info: dict):
+        self.path, self.key, self.t0 = out / "run.json", key, time.perf_counter()
+        meta = self.read()
+        self.index = len(meta.setdefault(key, []))
+        meta[key].append({**info, "wall_s": 0.0, "chunks_run": 0})
+        self.write(meta)
+
+    def read(self) -> dict:
+        return json.loads(self.path.read_text()) if self.path.exists() else {}
+
+    def write(self, meta: dict) -> None:
+        meta[f"{self.key}_wall_s"] = sum(r["wall_s"] for r in meta[self.key])
+        tmp = self.path.with_name(".run.json.tmp")
+        tmp.write_text(json.dumps(meta, indent=1))
+        os.replace(tmp, self.path)
+
+    def tick(self, _key: str = "") -> dict:
+        meta = self.read()
+        entry = meta[self.key][self.index]
+        entry["wall_s"] = time.perf_counter() - self.t0
+        entry["chunks_run"] += bool(_key)
+        self.write(meta)
+        return meta
 
 
 def reproduce(
@@ -110,47 +129,57 @@ def reproduce(
         raise InvalidInputError(f"methods must be a non-empty subset of {METHODS}, got {methods}")
     todo = chunks(sizes, seed, methods)
     t0 = time.perf_counter()
-    counts = {"total": len(todo), "done_before": len(todo), "ran": 0}
-    if not report_only:
-        counts = run_chunks(
-            todo, sizes, out, workers=workers, scheduler=scheduler, progress=progress
-        )
     keys = [c.key for c in todo]
-    done = sum(store.part_path(out, k).exists() for k in keys)
-    if report_only and done == 0:
-        raise InvalidInputError(
-            f"report_only: no finished chunk in {out / 'parts'} "
-            "(results.parquet does not exist yet)"
+    counts = {"total": len(todo), "done_before": 0, "ran": 0}
+    if not report_only:
+        log = _RunLog(
+            out,
+            "runs",
+            {
+                "command": " ".join(["hevc-otpa", *sys.argv[1:]])
+                if "hevc-otpa" in sys.argv[0]
+                else "ho.reproduce",
+                "quick": bool(quick),
+                "methods": list(methods),
+                "workers": "scheduler"
+                if scheduler
+                else (os.cpu_count() if workers is None else workers),
+                "cpus": os.cpu_count(),
+                "python": platform.python_version(),
+            },
         )
+        counts = run_chunks(
+            todo,
+            sizes,
+            out,
+            workers=workers,
+            scheduler=scheduler,
+            progress=progress,
+            on_part=log.tick,
+        )
+        log.tick()
+    done = sum(store.part_path(out, k).exists() for k in keys)
+    if report_only:
+        if done == 0:
+            raise InvalidInputError(
+                f"report_only: no finished chunk in {out / 'parts'} "
+                "(results.parquet does not exist yet)"
+            )
+        counts["done_before"] = done
     # report_only on a run in progress: the chunks finished so far
     results = store.merge(out, keys, partial=report_only)
     wall = time.perf_counter() - t0
-    meta = _meta(
-        out,
-        "runs",
-        {
-            "command": " ".join(["hevc-otpa", *sys.argv[1:]])
-            if "hevc-otpa" in sys.argv[0]
-            else "ho.reproduce",
-            "quick": bool(quick),
-            "workers": "scheduler"
-            if scheduler
-            else (os.cpu_count() if workers is None else workers),
-            "chunks_run": counts["ran"],
-            "wall_s": wall,
-            "cpus": os.cpu_count(),
-            "python": platform.python_version(),
-        },
-    )
-    last = meta["runs"][-1]
+    meta = json.loads((out / "run.json").read_text()) if (out / "run.json").exists() else {}
+    runs = meta.get("runs", [])
     info = report.build(
         results,
         out,
         meta={
             "command": "hevc-otpa reproduce" + (" --quick" if quick else ""),
-            "wall_s": meta["runs_wall_s"],
-            "workers": last["workers"],
-            "chunks_done": done if report_only else len(keys),
+            "wall_s": meta.get("runs_wall_s"),
+            "workers": runs[-1]["workers"] if runs else None,
+            "invocations": len(runs),
+            "chunks_done": done,
             "chunks_total": len(keys),
         },
         sweep=out / "dwa_sweep.parquet",
@@ -179,10 +208,17 @@ def sweep_dwa(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     todo = sweep_chunks(int(episodes), seed)
-    t0 = time.perf_counter()
+    log = _RunLog(out, "sweeps", {"episodes": int(episodes)})
     try:
-        run_chunks(todo, Sizes(), out, workers=workers, scheduler=scheduler, progress=progress)
+        run_chunks(
+            todo,
+            Sizes(),
+            out,
+            workers=workers,
+            scheduler=scheduler,
+            progress=progress,
+            on_part=log.tick,
+        )
     finally:  # an interrupted sweep still shows what it finished
         path = store.merge(out, [c.key for c in todo], partial=True, name="dwa_sweep.parquet")
-    _meta(out, "sweeps", {"episodes": int(episodes), "wall_s": time.perf_counter() - t0})
     return path

@@ -473,8 +473,9 @@ def build(results: Path, out: Path, meta: dict | None = None, sweep: Path | None
             "episode, with its seed); every number below is computed from those rows "
             "(`hevc_otpa.reproduction.report`). "
             + (
-                f"Run time {meta['wall_s'] / 60:.1f} min ({_workers(meta.get('workers'))}). "
-                if "wall_s" in meta
+                f"Run time {meta['wall_s'] / 60:.1f} min over {meta.get('invocations', 1)} "
+                f"invocation(s) (last: {_workers(meta.get('workers'))}). "
+                if meta.get("wall_s")
                 else ""
             ),
         )
