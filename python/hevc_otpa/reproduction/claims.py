@@ -72,9 +72,10 @@ _MARGIN = (
 )
 _EXECUTOR = (
     "every method's path is executed by the same retiming (corner fillets within 2 cm), "
-    "tracking controller and limits, so the executed motions differ mainly where the "
-    "paths' corners differ; an any-angle path has fewer corners than A*'s but about as "
-    "many as Theta*'s"
+    "tracking controller and limits, so the executed motions differ only where the paths "
+    "differ: against A* (an 8-connected path with many 45° corners) an any-angle path "
+    "gains a lot, against Theta* (any-angle too, within ≈ 0.5 % of HEVC's length) there is "
+    "little to gain and the sign of the difference is whatever the rows show"
 )
 
 
