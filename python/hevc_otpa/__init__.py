@@ -48,6 +48,7 @@ _LAZY = {
     "TrackingResult": ("control", "TrackingResult"),
     "plan_trajectory": ("pipeline", "plan_trajectory"),
     "sim": ("sim", None),
+    "reproduce": ("reproduction", "reproduce"),
 }
 
 __all__ = [
