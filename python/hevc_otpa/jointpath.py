@@ -305,7 +305,7 @@ def workspace_to_joint_path(
     fallback: bool = True,
     q_goal: Any = None,
     goal_attempts: int = 8,
-    planner: str = "rrtconnect",
+    planner: str = "rrt-connect",
     time_limit: float = 2.0,
     seed: int = 1,
     simplify: bool = True,
@@ -485,14 +485,14 @@ def workspace_to_joint_path(
             )
     t2 = time.perf_counter()
     try:
-        res = plan_joint_space(
+        res = plan_joint(
             robot,
             grid,
             q0,
             qg,
             delta,
             planner=planner,
-            time_limit=time_limit,
+            timeout=time_limit,
             seed=seed,
             simplify=simplify,
         )
@@ -501,14 +501,8 @@ def workspace_to_joint_path(
             f"workspace route failed ({failure.reason}) and joint-space planning failed: {exc}"
         ) from exc
     diag["joint_space_s"] = time.perf_counter() - t2
-    diag["ompl"] = {
-        "planner": res.planner,
-        "status": res.status,
-        "simplified": res.simplified,
-        "raw_waypoints": len(res.raw_path),
-        **res.stats,
-    }
-    Q = res.path
+    diag["joint_planner"] = dict(res.diagnostics)
+    Q = res.q
     ee = np.array([robot.ee_position(qv) for qv in Q])
     diag["goal_ee_error"] = float(np.linalg.norm(ee[-1] - goal))
     diag["min_clearance"] = float(robot.clearance_many(Q, grid).min())

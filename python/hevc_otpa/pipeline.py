@@ -148,10 +148,9 @@ def _join(robot, grid, qa, qb, delta, seed, time_limit) -> np.ndarray:
         return np.array([qa])
     if robot.segment_is_safe(qa, qb, grid, delta):
         return np.array([qa, qb])
-    from .jointpath import plan_joint_space
+    from .jointpath import plan_joint
 
-    res = plan_joint_space(robot, grid, qa, qb, delta, time_limit=time_limit, seed=seed)
-    return res.path
+    return plan_joint(robot, grid, qa, qb, delta, timeout=time_limit, seed=seed).q
 
 
 def _ee_metrics(robot: Any, traj: Any, stride: int) -> dict[str, Any]:
@@ -202,6 +201,8 @@ def plan_trajectory(
     rate: float = 1000.0,
     seed: int = 1,
     joint_space_time_limit: float = 2.0,
+    route: str = "auto",
+    planner: str = "rrt-connect",
 ) -> Any:
     """Plan a Δ-safe, smooth, time-optimal trajectory from ``q_start`` to ``goal``.
 
@@ -243,6 +244,16 @@ def plan_trajectory(
         Passed to :func:`hevc_otpa.retime`.
     seed : int
         Seeds every randomised step (IK restarts, OMPL): same seed, same result.
+    route : {"auto", "joint", "workspace"}
+        "joint": plan in joint space (:func:`hevc_otpa.plan_joint`) to the
+        goal configuration (for a position or pose goal: the Δ-safe IK
+        solution nearest ``q_start`` among seeded restarts); no grid is built.
+        "workspace": the HEVC end-effector path and IK along it (joint-space
+        planning only where that route fails). "auto": "joint" for a joint
+        goal, "workspace" otherwise. ``metrics["route"]`` says what was taken.
+    planner : str
+        The joint-space planner (:data:`hevc_otpa.jointpath.JOINT_PLANNERS`):
+        "rrt-connect" (the Rust core) or an OMPL baseline.
 
     Returns
     -------
@@ -261,10 +272,14 @@ def plan_trajectory(
     IKError, NoPathError, JointPathError, SmoothingError, RetimingError
         The stage that failed, with ``partial`` results.
     """
-    from .jointpath import IKError, JointPathError, workspace_to_joint_path
+    from .jointpath import (
+        JOINT_PLANNERS,
+        IKError,
+        JointPathError,
+        plan_joint,
+        workspace_to_joint_path,
+    )
     from .planning import plan
-    from .retiming import retime
-    from .smoothing import smooth
 
     stages: dict[str, float] = {}
     partial: dict[str, Any] = {}
@@ -273,21 +288,19 @@ def plan_trajectory(
         raise InvalidInputError(f"clearance must be finite and >= 0, got {clearance!r}")
     q0 = robot.check_q(q_start, "q_start").copy()
     kind, g = _goal(robot, goal, goal_kind)
-
-    # -------------------------------------------------------------- grid
-    t0 = time.perf_counter()
-    if grid is None:
-        if scene is None:
-            raise InvalidInputError("give a scene or a grid")
-        bnds = reach_bounds(robot) if bounds is None else bounds
-        grid = scene_grid(scene, resolution, bnds)
-    elif getattr(grid, "ndim", None) != 3:
+    if route not in ("auto", "joint", "workspace"):
+        raise InvalidInputError(f"route must be 'auto', 'joint' or 'workspace', got {route!r}")
+    if planner not in JOINT_PLANNERS:
+        raise InvalidInputError(f"planner must be one of {JOINT_PLANNERS}, got {planner!r}")
+    if scene is None and grid is None:
+        raise InvalidInputError("give a scene or a grid")
+    if grid is not None and getattr(grid, "ndim", None) != 3:
         raise InvalidInputError("grid must be a 3D OccupancyGrid")
-    partial["grid"] = grid
     # the truth the certificates use: the scene's exact geometry (the grid
     # only guides the end-effector search), or the grid when it is the world
     world = as_world(scene) if scene is not None else as_world(grid)
     partial["world"] = world
+    joint_route = route == "joint" or (route == "auto" and kind == "joints")
     verdict = robot.check(q0, world, delta)
     if verdict[0] != "safe":
         raise InvalidInputError(f"q_start is not Δ-safe: {_why(verdict, delta)}")
@@ -324,6 +337,45 @@ def plan_trajectory(
         if R_goal is not None:
             cos = (np.trace(M0[:3, :3].T @ R_goal) - 1.0) / 2.0
             keep_orientation = math.acos(min(1.0, max(-1.0, cos))) <= 1e-3
+    res = None
+    if joint_route:
+        # ---------------------------------------------------- joint-space route
+        stages["grid"] = 0.0
+        t0 = time.perf_counter()
+        if q_goal is None:
+            q_goal = _nearest_safe_ik(robot, world, g, q0, delta, seed, partial)
+        stages["ik"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        try:
+            jp = plan_joint(
+                robot,
+                world,
+                q0,
+                q_goal,
+                delta,
+                planner=planner,
+                timeout=joint_space_time_limit,
+                seed=seed,
+            )
+        except PlanningError as e:
+            e.partial = partial
+            raise
+        Q = jp.q
+        partial["joint_path"] = Q
+        stages["search"] = time.perf_counter() - t0
+        ee_clearance = float("nan")
+        return _finish(
+            robot, world, q0, Q, jp, res, kind, p_goal, R_goal, delta, stages, partial,
+            smoothing, velocity_scale, acceleration_scale, torque_scale, acceleration_limit,
+            rate, method, ee_clearance, None,
+        )  # fmt: skip
+
+    # -------------------------------------------------------------- grid
+    t0 = time.perf_counter()
+    if grid is None:
+        bnds = reach_bounds(robot) if bounds is None else bounds
+        grid = scene_grid(scene, resolution, bnds)
+    partial["grid"] = grid
     d_ends = grid.clearance(np.array([p0, p_goal]))
     if ee_clearance is None:
         ee_clearance = min(delta + _hand_radius(robot), 0.95 * float(d_ends.min()))
@@ -394,6 +446,46 @@ def plan_trajectory(
     partial["joint_path"] = Q
     stages["ik"] = time.perf_counter() - t0
 
+    return _finish(
+        robot, world, q0, Q, jp, res, kind, p_goal, R_goal, delta, stages, partial,
+        smoothing, velocity_scale, acceleration_scale, torque_scale, acceleration_limit,
+        rate, method, ee_clearance, grid,
+    )  # fmt: skip
+
+
+def _nearest_safe_ik(robot, world, target, q0, delta, seed, partial) -> np.ndarray:
+    """The Δ-safe IK solution of ``target`` nearest ``q0`` (joint distance)
+    among restarts seeded at q0, the ready pose and seeded random configurations."""
+    from .jointpath import IKError
+
+    seeds = [q0, np.asarray(robot.ready)] + [
+        robot.random_configuration(seed * 1000 + k) for k in range(6)
+    ]
+    best, reasons = None, set()
+    for k, sq in enumerate(seeds):
+        sol = robot.ik(target, sq, q_prev=q0, seed=seed * 100 + k)
+        reasons.add(sol.reason)
+        if sol.success and robot.is_safe(sol.q, world, delta):
+            d = float(np.linalg.norm(sol.q - q0))
+            if best is None or d < best[0]:
+                best = (d, sol.q)
+    if best is None:
+        raise IKError(
+            f"no Δ-safe IK solution for the goal (IK outcomes: {sorted(reasons)})",
+            partial=partial,
+        )
+    return best[1]
+
+
+def _finish(
+    robot, world, q0, Q, jp, res, kind, p_goal, R_goal, delta, stages, partial,
+    smoothing, velocity_scale, acceleration_scale, torque_scale, acceleration_limit,
+    rate, method, ee_clearance, grid,
+):  # fmt: skip
+    """Smoothing, retiming, the final sampled check and the metrics."""
+    from .retiming import retime
+    from .smoothing import smooth
+
     # -------------------------------------------------------------- smoothing
     t0 = time.perf_counter()
     opts = {"certified_input": bool(jp.diagnostics.get("certified", False)), **(smoothing or {})}
@@ -463,9 +555,10 @@ def plan_trajectory(
             "final_ee_error": goal_error,
             "final_ee_rotation_error": goal_rot_error,
             "ee_clearance": float(ee_clearance),
-            "search_method": method,
-            "search_length": res.length,
-            "search_waypoints": len(res.path),
+            "route": jp.route,
+            "search_method": method if res is not None else jp.diagnostics.get("planner"),
+            "search_length": res.length if res is not None else None,
+            "search_waypoints": len(res.path) if res is not None else len(Q),
             "joint_route": jp.route,
             "joint_waypoints": len(Q),
             "smoothing": {
@@ -481,7 +574,7 @@ def plan_trajectory(
         }
     )
     traj.ee_path = ee["ee_path"]
-    traj.search_path = res.path
+    traj.search_path = res.path if res is not None else None
     traj.joint_path = Q
     traj.grid = grid
     traj.world = world
