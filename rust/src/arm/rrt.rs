@@ -1,10 +1,12 @@
 //! Joint-space planning on the collision core: RRT-Connect (Kuffner & LaValle
 //! 2000) with certified edges, then certified shortcutting.
 //!
-//! Every state added to a tree passes [`Env::check`] and every edge
-//! [`certify_segment`] at the same margins, so the raw path is certified; the
-//! simplification only ever replaces a stretch of the path by a segment that
-//! certifies too. The returned path is therefore certified end to end, with
+//! Every state added to a tree passes [`Env::check`]; edges are probed
+//! (states every 0.05 rad) while the trees grow and certified
+//! ([`certify_segment`], same margins) lazily, once they lie on a connecting
+//! path — an edge that fails is cut off with its subtree and the search goes
+//! on. The raw path is therefore certified; the simplification only ever
+//! replaces a stretch of the path by a segment that certifies too. The returned path is therefore certified end to end, with
 //! the start and goal exactly as given.
 //!
 //! Reproducible: a seeded PCG drives sampling and shortcutting, and with
@@ -127,6 +129,10 @@ struct Tree {
     nq: usize,
     q: Vec<f64>,
     parent: Vec<usize>,
+    /// The edge from the parent is certified (the root's is trivially).
+    certified: Vec<bool>,
+    /// Cut off: its edge (or an ancestor's) failed its certificate.
+    dead: Vec<bool>,
 }
 
 impl Tree {
@@ -135,6 +141,8 @@ impl Tree {
             nq: root.len(),
             q: root.to_vec(),
             parent: vec![usize::MAX],
+            certified: vec![true],
+            dead: vec![false],
         }
     }
     fn len(&self) -> usize {
@@ -146,6 +154,9 @@ impl Tree {
     fn nearest(&self, x: &[f64]) -> usize {
         let mut best = (f64::INFINITY, 0);
         for (i, c) in self.q.chunks_exact(self.nq).enumerate() {
+            if self.dead[i] {
+                continue;
+            }
             let d: f64 = c.iter().zip(x).map(|(a, b)| (a - b) * (a - b)).sum();
             if d < best.0 {
                 best = (d, i);
@@ -156,17 +167,28 @@ impl Tree {
     fn add(&mut self, q: &[f64], parent: usize) -> usize {
         self.q.extend_from_slice(q);
         self.parent.push(parent);
+        self.certified.push(false);
+        self.dead.push(false);
         self.len() - 1
     }
-    /// Configurations from the root to node `i`.
-    fn branch(&self, mut i: usize) -> Vec<Vec<f64>> {
+    /// Node indices from the root to node `i`.
+    fn chain(&self, mut i: usize) -> Vec<usize> {
         let mut out = Vec::new();
         while i != usize::MAX {
-            out.push(self.node(i).to_vec());
+            out.push(i);
             i = self.parent[i];
         }
         out.reverse();
         out
+    }
+    /// Cuts off node `i` and its descendants (children come after parents).
+    fn kill(&mut self, i: usize) {
+        self.dead[i] = true;
+        for k in i + 1..self.len() {
+            if self.dead[self.parent[k]] {
+                self.dead[k] = true;
+            }
+        }
     }
 }
 
@@ -185,9 +207,7 @@ struct Search<'a> {
 }
 
 impl Search<'_> {
-    /// A certified edge: first a cheap probe of states every `PROBE` rad (in
-    /// bit-reversed order, so a blocked edge is usually rejected in a few
-    /// checks), then the certificate.
+    /// A certified edge (probe first, then the certificate).
     fn edge_ok(&mut self, a: &[f64], b: &[f64]) -> bool {
         self.edge_within(a, b, self.opts.certify.max_evaluations)
     }
@@ -196,29 +216,8 @@ impl Search<'_> {
     /// that passes within a hair of an obstacle costs hundreds; treating it
     /// as blocked keeps the search (and the path) away from such grazes.
     fn edge_within(&mut self, a: &[f64], b: &[f64], max_evaluations: usize) -> bool {
-        let span = a
-            .iter()
-            .zip(b)
-            .map(|(x, y)| (x - y).abs())
-            .fold(0.0, f64::max);
-        let n = (span / PROBE).ceil() as usize;
-        if n >= 2 {
-            let mut q = vec![0.0; a.len()];
-            // van der Corput order over the interior samples 1..n
-            let bits = usize::BITS - n.leading_zeros();
-            for k in 0..(1usize << bits) {
-                let j = k.reverse_bits() >> (usize::BITS - bits);
-                if j == 0 || j >= n {
-                    continue;
-                }
-                let t = j as f64 / n as f64;
-                for i in 0..q.len() {
-                    q[i] = a[i] + t * (b[i] - a[i]);
-                }
-                if self.env.check(&q, &self.m, &mut self.s) != Verdict::Safe {
-                    return false;
-                }
-            }
+        if !self.probe(a, b) {
+            return false;
         }
         self.certificates += 1;
         let opts = CertifyOptions {
@@ -228,6 +227,61 @@ impl Search<'_> {
         certify_segment(self.env, a, b, &self.m, &opts, &mut self.s)
             .map(|c| c.safe())
             .unwrap_or(false)
+    }
+
+    /// States every `PROBE` rad along `a → b` pass the check (bit-reversed
+    /// order: a blocked edge is usually rejected within a few checks).
+    fn probe(&mut self, a: &[f64], b: &[f64]) -> bool {
+        let span = a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        let n = (span / PROBE).ceil() as usize;
+        if n < 2 {
+            return true;
+        }
+        let mut q = vec![0.0; a.len()];
+        let bits = usize::BITS - n.leading_zeros();
+        for k in 0..(1usize << bits) {
+            let j = k.reverse_bits() >> (usize::BITS - bits);
+            if j == 0 || j >= n {
+                continue;
+            }
+            let t = j as f64 / n as f64;
+            for i in 0..q.len() {
+                q[i] = a[i] + t * (b[i] - a[i]);
+            }
+            if self.env.check(&q, &self.m, &mut self.s) != Verdict::Safe {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// Certifies the uncertified edges on the root → `i` chain of `tree`;
+    /// the first that fails is cut off with its subtree (false).
+    fn certify_chain(&mut self, tree: &mut Tree, i: usize) -> bool {
+        for k in tree.chain(i) {
+            if tree.certified[k] {
+                continue;
+            }
+            let (a, b) = (tree.node(tree.parent[k]).to_vec(), tree.node(k).to_vec());
+            self.certificates += 1;
+            let opts = CertifyOptions {
+                max_evaluations: EDGE_EVALUATIONS,
+                ..self.opts.certify
+            };
+            let ok = certify_segment(self.env, &a, &b, &self.m, &opts, &mut self.s)
+                .map(|c| c.safe())
+                .unwrap_or(false);
+            if !ok {
+                tree.kill(k);
+                return false;
+            }
+            tree.certified[k] = true;
+        }
+        true
     }
 
     /// Extends `tree` from its nearest node towards `target` by at most `range`.
@@ -250,9 +304,8 @@ impl Search<'_> {
                 .map(|(a, b)| a + k * (b - a))
                 .collect()
         };
-        if self.env.check(&new, &self.m, &mut self.s) != Verdict::Safe
-            || !self.edge_within(&from, &new, EDGE_EVALUATIONS)
-        {
+        // lazy: a probe now, the certificate once the edge is on a solution
+        if self.env.check(&new, &self.m, &mut self.s) != Verdict::Safe || !self.probe(&from, &new) {
             return Extend::Trapped;
         }
         let i = tree.add(&new, n);
@@ -374,8 +427,11 @@ pub fn rrt_connect(
             if let Extend::Advanced(i) | Extend::Reached(i) = search.extend(&mut ta, &q) {
                 let target = ta.node(i).to_vec();
                 if let Extend::Reached(j) = search.connect(&mut tb, &target) {
-                    found = Some((i, j));
-                    break;
+                    // certify the solution's edges; a failure prunes and goes on
+                    if search.certify_chain(&mut ta, i) && search.certify_chain(&mut tb, j) {
+                        found = Some((i, j));
+                        break;
+                    }
                 }
             }
             std::mem::swap(&mut ta, &mut tb);
@@ -397,11 +453,19 @@ pub fn rrt_connect(
                 } else {
                     (&tb, j, &ta, i)
                 };
-                let mut path = start_tree.branch(si);
-                let mut back = goal_tree.branch(gi);
-                back.reverse();
+                let mut path: Vec<Vec<f64>> = start_tree
+                    .chain(si)
+                    .into_iter()
+                    .map(|k| start_tree.node(k).to_vec())
+                    .collect();
+                let back = goal_tree.chain(gi);
                 // the two branches meet at the same configuration
-                path.extend(back.into_iter().skip(1));
+                path.extend(
+                    back.into_iter()
+                        .rev()
+                        .skip(1)
+                        .map(|k| goal_tree.node(k).to_vec()),
+                );
                 path
             }
         }
