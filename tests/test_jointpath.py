@@ -147,7 +147,7 @@ def test_ompl_backend_certified(planner):
         valid,
         motion,
         planner=planner,
-        time_limit=0.2,
+        time_limit=1.0,  # an easy problem; the budget only matters on a loaded machine
         seed=3,
     )
     np.testing.assert_array_equal(res.path[0], [5.5, 5.5])

@@ -178,6 +178,9 @@ class CoreEnv:
     def clearance_many(
         self, qs: npt.NDArray[np.float64], cap: float = 1.0
     ) -> npt.NDArray[np.float64]: ...
+    def min_clearance_over(
+        self, qs: npt.NDArray[np.float64], cap: float = 1.0
+    ) -> tuple[float, int]: ...
     def pair_clearances(
         self, q: npt.NDArray[np.float64], cap: float = 1.0
     ) -> npt.NDArray[np.float64]: ...

@@ -524,12 +524,14 @@ def _finish(
     sub = np.unique(np.r_[0 : len(traj.t) : stride, len(traj.t) - 1])
     Qs = traj.q[sub]
     within = np.all(Qs >= robot.lower - 1e-9) and np.all(Qs <= robot.upper + 1e-9)
-    cl = sampled_clearance(robot, world, Qs)
+    # the exact minimum over the samples (rows that cannot be the minimum are
+    # pruned by the running value)
+    cl_min, _ = robot.collision_env(world).min_clearance_over(np.ascontiguousarray(Qs), 10.0)
     partial["trajectory"] = traj
-    if not within or cl.min() < delta - 1e-9:
+    if not within or cl_min < delta - 1e-9:
         raise CertificationError(
             f"certification: sampled trajectory violates Δ or the joint limits "
-            f"(min clearance {cl.min():.4f} m, Δ = {delta} m, within limits: {within})",
+            f"(min clearance {cl_min:.4f} m, Δ = {delta} m, within limits: {within})",
             partial=partial,
         )
     ee = _ee_metrics(robot, traj, stride)
@@ -546,7 +548,7 @@ def _finish(
     traj.metrics.update(
         {
             "length": ee["length"],
-            "min_clearance": float(cl.min()),
+            "min_clearance": float(cl_min),
             "certified_clearance": delta,
             "curvature_max": ee["curvature_max"],
             "curvature_mean": ee["curvature_mean"],

@@ -815,6 +815,34 @@ impl CoreEnv {
         Ok(out.into_pyarray(py))
     }
 
+    /// Exact minimum clearance over all rows of `qs` (m, capped at `cap`) and
+    /// the row attaining it: rows are visited with the running minimum as
+    /// their cap, so rows that cannot be the minimum cost only ball tests.
+    #[pyo3(signature = (qs, cap=1.0))]
+    fn min_clearance_over(
+        &self,
+        py: Python<'_>,
+        qs: PyReadonlyArray2<'_, f64>,
+        cap: f64,
+    ) -> PyResult<(f64, i64)> {
+        let rows = qrows(py, &qs, self.inner.robot.nq(), "qs")?;
+        check_cap(py, cap)?;
+        let env = self.inner.clone();
+        let (v, k) = detached(py, move || {
+            with_scratch(|s| {
+                let mut best = (cap, -1i64);
+                for (k, q) in rows.iter().enumerate() {
+                    let (b, _) = env.min_clearance(q, best.0, s);
+                    if b.value < best.0 {
+                        best = (b.value, k as i64);
+                    }
+                }
+                best
+            })
+        })?;
+        Ok((v, k))
+    }
+
     /// Exact distance (P,) between the links of each self pair at `q`, capped (m).
     #[pyo3(signature = (q, cap=1.0))]
     fn pair_clearances<'py>(
