@@ -179,6 +179,7 @@ struct Segment<'a> {
 fn evaluate(
     seg: &Segment<'_>,
     t: f64,
+    reach: f64,
     s: &mut Scratch,
     q: &mut [f64],
     out: &mut [f64],
@@ -227,8 +228,10 @@ fn evaluate(
             };
             a += ai * rt.dq[i];
         }
-        // a margin beyond what certifies the whole segment is of no use
-        let need = rt.global[l].min(a + 0.5 * rt.curv[l]);
+        // a margin beyond what certifies `reach` (the longest interval this
+        // sample can still bound: intervals only shrink) is of no use, and
+        // distance queries cost more the larger their cap
+        let need = (rt.global[l] * reach).min(a * reach + 0.5 * rt.curv[l] * reach * reach);
         if need == 0.0 {
             // the link does not move on this segment: the end checks decide it
             let b = env.link_world(l, s, m.world, m.world, m.world);
@@ -241,7 +244,8 @@ fn evaluate(
             out[l] = f64::INFINITY;
             continue;
         }
-        let b = env.link_world(l, s, m.world + need, m.world + band, m.world);
+        // the exact geometry only where the spheres cannot certify the reach
+        let b = env.link_world(l, s, m.world + need, m.world + need.min(band), m.world);
         if b.value < m.world {
             return Err(Failure::Collision {
                 link: l,
@@ -252,7 +256,7 @@ fn evaluate(
     }
     let nl = r.links.len();
     for k in 0..r.self_pairs.len() {
-        let d = env.pair_bound(k, s, m.self_ + rt.pair[k], m.self_);
+        let d = env.pair_bound(k, s, m.self_ + rt.pair[k] * reach, m.self_);
         if d < m.self_ {
             let (a, b) = r.self_pairs[k];
             return Err(Failure::SelfCollision { a, b });
@@ -321,13 +325,16 @@ pub fn certify_segment(
     let mut arena: Vec<f64> = Vec::with_capacity(n_items * 16);
     let mut ts: Vec<f64> = Vec::with_capacity(16);
     let mut evals = 0usize;
-    let mut eval_at =
-        |t: f64, arena: &mut Vec<f64>, ts: &mut Vec<f64>| -> std::result::Result<usize, Failure> {
-            let k = ts.len();
-            ts.push(t);
-            arena.resize((k + 1) * n_items, 0.0);
-            evaluate(&seg, t, s, &mut q, &mut arena[k * n_items..]).map(|_| k)
-        };
+    let mut eval_at = |t: f64,
+                       reach: f64,
+                       arena: &mut Vec<f64>,
+                       ts: &mut Vec<f64>|
+     -> std::result::Result<usize, Failure> {
+        let k = ts.len();
+        ts.push(t);
+        arena.resize((k + 1) * n_items, 0.0);
+        evaluate(&seg, t, reach, s, &mut q, &mut arena[k * n_items..]).map(|_| k)
+    };
     let fail = |f: Failure, evaluations: usize, t: f64| {
         Ok(Certificate {
             failure: Some(f),
@@ -335,7 +342,7 @@ pub fn certify_segment(
             t,
         })
     };
-    let k0 = match eval_at(0.0, &mut arena, &mut ts) {
+    let k0 = match eval_at(0.0, 1.0, &mut arena, &mut ts) {
         Ok(k) => k,
         Err(f) => return fail(f, 1, 0.0),
     };
@@ -347,7 +354,7 @@ pub fn certify_segment(
             t: 0.0,
         });
     }
-    let k1 = match eval_at(1.0, &mut arena, &mut ts) {
+    let k1 = match eval_at(1.0, 1.0, &mut arena, &mut ts) {
         Ok(k) => k,
         Err(f) => return fail(f, 2, 1.0),
     };
@@ -391,7 +398,7 @@ pub fn certify_segment(
         } else {
             0.5 * (t0 + t1)
         };
-        let km = match eval_at(tm, &mut arena, &mut ts) {
+        let km = match eval_at(tm, (tm - t0).max(t1 - tm), &mut arena, &mut ts) {
             Ok(k) => k,
             Err(f) => return fail(f, evals + 1, tm),
         };

@@ -90,6 +90,10 @@ pub struct JointPlan {
     pub nodes: usize,
     /// Edge certificates computed (search and simplification).
     pub certificates: usize,
+    /// State checks (tree states and edge probes).
+    pub checks: usize,
+    /// Configurations evaluated by the certificates.
+    pub evaluations: usize,
     /// Seconds in the search and in the simplification.
     pub search_s: f64,
     /// See `search_s`.
@@ -204,6 +208,9 @@ struct Search<'a> {
     opts: PlanOptions,
     s: Scratch,
     certificates: usize,
+    /// State checks (tree states and probes) and certificate evaluations.
+    checks: usize,
+    evaluations: usize,
 }
 
 impl Search<'_> {
@@ -224,9 +231,17 @@ impl Search<'_> {
             max_evaluations,
             ..self.opts.certify
         };
-        certify_segment(self.env, a, b, &self.m, &opts, &mut self.s)
-            .map(|c| c.safe())
-            .unwrap_or(false)
+        self.certified(a, b, &opts)
+    }
+
+    fn certified(&mut self, a: &[f64], b: &[f64], opts: &CertifyOptions) -> bool {
+        match certify_segment(self.env, a, b, &self.m, opts, &mut self.s) {
+            Ok(c) => {
+                self.evaluations += c.evaluations;
+                c.safe()
+            }
+            Err(_) => false,
+        }
     }
 
     /// States every `PROBE` rad along `a → b` pass the check (bit-reversed
@@ -252,6 +267,7 @@ impl Search<'_> {
             for i in 0..q.len() {
                 q[i] = a[i] + t * (b[i] - a[i]);
             }
+            self.checks += 1;
             if self.env.check(&q, &self.m, &mut self.s) != Verdict::Safe {
                 return false;
             }
@@ -272,9 +288,7 @@ impl Search<'_> {
                 max_evaluations: EDGE_EVALUATIONS,
                 ..self.opts.certify
             };
-            let ok = certify_segment(self.env, &a, &b, &self.m, &opts, &mut self.s)
-                .map(|c| c.safe())
-                .unwrap_or(false);
+            let ok = self.certified(&a, &b, &opts);
             if !ok {
                 tree.kill(k);
                 return false;
@@ -305,6 +319,7 @@ impl Search<'_> {
                 .collect()
         };
         // lazy: a probe now, the certificate once the edge is on a solution
+        self.checks += 1;
         if self.env.check(&new, &self.m, &mut self.s) != Verdict::Safe || !self.probe(&from, &new) {
             return Extend::Trapped;
         }
@@ -361,6 +376,8 @@ pub fn rrt_connect(
     }
     let t0 = Instant::now();
     let mut search = Search {
+        checks: 0,
+        evaluations: 0,
         env,
         m: *m,
         opts: *opts,
@@ -374,6 +391,8 @@ pub fn rrt_connect(
         iterations: 0,
         nodes: 2,
         certificates: 0,
+        checks: 0,
+        evaluations: 0,
         search_s: 0.0,
         simplify_s: 0.0,
     };
@@ -481,6 +500,8 @@ pub fn rrt_connect(
     out.simplify_s = t1.elapsed().as_secs_f64();
     out.path = path;
     out.certificates = search.certificates;
+    out.checks = search.checks;
+    out.evaluations = search.evaluations;
     Ok(out)
 }
 

@@ -956,6 +956,8 @@ impl CoreEnv {
         stats.set_item("iterations", plan.iterations)?;
         stats.set_item("nodes", plan.nodes)?;
         stats.set_item("certificates", plan.certificates)?;
+        stats.set_item("checks", plan.checks)?;
+        stats.set_item("evaluations", plan.evaluations)?;
         stats.set_item("search_s", plan.search_s)?;
         stats.set_item("simplify_s", plan.simplify_s)?;
         Ok((status, path, stats))
