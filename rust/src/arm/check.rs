@@ -179,16 +179,23 @@ fn pieces_gap(
         distance: cap,
         ..FAR
     };
-    for p in &sh.pieces {
-        let c = pose.transform_point(p.centre);
-        if quick(c, best.distance + p.radius) - p.radius >= best.distance {
+    // groups of neighbouring pieces first: one bound skips a whole group
+    for (gc, gr, range) in &sh.groups {
+        let c = pose.transform_point(*gc);
+        if quick(c, best.distance + gr) - gr >= best.distance {
             continue;
         }
-        let g = gap(p, best.distance);
-        if g.distance < best.distance {
-            best = g;
-            if best.distance < 0.0 {
-                break;
+        for p in &sh.pieces[range.clone()] {
+            let c = pose.transform_point(p.centre);
+            if quick(c, best.distance + p.radius) - p.radius >= best.distance {
+                continue;
+            }
+            let g = gap(p, best.distance);
+            if g.distance < best.distance {
+                best = g;
+                if best.distance < 0.0 {
+                    return best;
+                }
             }
         }
     }

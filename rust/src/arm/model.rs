@@ -34,6 +34,30 @@ pub struct LinkShape {
     /// For a mesh: convex pieces covering its surface (in the shape's own
     /// frame), a fast lower bound on its distances; empty for primitives.
     pub pieces: Vec<Piece>,
+    /// Groups of consecutive (neighbouring) pieces: enclosing sphere (centre,
+    /// radius) and the range of `pieces`.
+    pub groups: Vec<(Vector, f64, std::ops::Range<usize>)>,
+}
+
+/// Pieces per group in [`LinkShape::groups`].
+const GROUP: usize = 6;
+
+/// Enclosing spheres of runs of `GROUP` consecutive pieces (the cover emits
+/// them in the order of its spatial splits, so a run is compact).
+fn group_pieces(pieces: &[Piece]) -> Vec<(Vector, f64, std::ops::Range<usize>)> {
+    (0..pieces.len())
+        .step_by(GROUP)
+        .map(|a| {
+            let b = (a + GROUP).min(pieces.len());
+            let run = &pieces[a..b];
+            let c = run.iter().map(|p| p.centre).sum::<Vector>() / run.len() as f64;
+            let r = run
+                .iter()
+                .map(|p| (p.centre - c).length() + p.radius)
+                .fold(0.0, f64::max);
+            (c, r * (1.0 + 1e-12) + 1e-12, a..b)
+        })
+        .collect()
 }
 
 /// A convex piece of a mesh's cover: the hull of a patch of its triangles.
@@ -231,11 +255,13 @@ impl Link {
                 } => convex_cover(vertices, triangles, COVER_TOL, COVER_MAX),
                 _ => Vec::new(),
             };
+            let groups = group_pieces(&pieces);
             out.push(LinkShape {
                 local,
                 shape,
                 aabb_local,
                 pieces,
+                groups,
             });
         }
         let geometry_pts = pts.clone();
