@@ -17,6 +17,7 @@ from .errors import (
     RetimingError,
     SearchLimitError,
     SmoothingError,
+    UnrepresentablePathError,
 )
 from .grid import OccupancyGrid, edt
 from .planning import PlanResult, Weights, plan, plan_many
@@ -60,6 +61,7 @@ __all__ = [
     "PlanningError",
     "RetimingError",
     "SearchLimitError",
+    "UnrepresentablePathError",
     "SmoothingError",
     "Weights",
     "edt",

@@ -32,6 +32,13 @@ class SearchLimitError(NoPathError):
     """The search hit ``max_expansions`` or ``timeout`` before finding a path."""
 
 
+class UnrepresentablePathError(NoPathError):
+    """The planner found a path that is Δ-safe in exact arithmetic, but no
+    float64 waypoints near it keep Δ (e.g. a passage exactly 2Δ wide whose
+    centre line is not a float), and no path keeps Δ plus the rounding
+    margin (``OccupancyGrid.rounding_margin``)."""
+
+
 class SmoothingError(PlanningError):
     """The smoothing QP could not produce a certified Δ-safe smooth path.
 

@@ -35,7 +35,7 @@ def _as_occupancy(occupied, name: str = "occupied") -> np.ndarray:
             f"grid of {arr.size} cells exceeds the limit of {MAX_CELLS} cells; "
             "use a coarser resolution"
         )
-    return np.ascontiguousarray(arr)  # no copy when already C-contiguous
+    return arr
 
 
 def edt(occupied, sampling=1.0) -> np.ndarray:
@@ -95,8 +95,8 @@ class OccupancyGrid:
     Parameters
     ----------
     occupied : (nx, ny[, nz]) bool
-        True where occupied. Taken without a copy when C-contiguous; the grid
-        keeps a read-only view, so do not modify the array afterwards.
+        True where occupied. Copied: the grid owns its (read-only) occupancy,
+        so later changes to the caller's array cannot reach it.
     resolution : float
         Cell side, metres.
     origin : sequence of float, optional
@@ -118,10 +118,11 @@ class OccupancyGrid:
             raise InvalidInputError(f"origin must have {occ.ndim} coordinates, got {len(origin)}")
         if not all(np.isfinite(origin)):
             raise InvalidInputError(f"origin must be finite, got {origin}")
-        self._core = CoreGrid(occ, resolution, list(origin))
-        view = occ.view()
-        view.flags.writeable = False
-        self._occupied = view
+        # Own the data: the Rust core copies it too, so the two always agree.
+        own = np.array(occ, dtype=np.bool_, order="C", copy=True)
+        own.flags.writeable = False
+        self._core = CoreGrid(own, resolution, list(origin))
+        self._occupied = own
         self._resolution = resolution
         self._origin = origin
 
@@ -248,14 +249,34 @@ class OccupancyGrid:
         return self._core.path_clearance(_points(path, self.ndim, "path"))
 
     def line_of_sight(self, p, q, clearance: float = 0.0) -> bool:
-        """True iff the segment p → q is Δ-safe for Δ = ``clearance`` metres.
+        """True iff the segment p → q is Δ-safe for Δ = ``clearance`` metres,
+        decided exactly for the given floats (rational arithmetic where
+        floating point cannot decide).
 
-        Δ > 0: every point of the segment has D ≥ Δ (exact). Δ = 0: the
-        segment never enters an occupied cell's interior nor slips between
-        cells that touch only at a corner. Never a false True."""
+        Δ > 0: every point of the segment has D ≥ Δ. Δ = 0: the segment never
+        enters an occupied cell's interior nor slips between cells that touch
+        only at a corner; end-point coordinates within float rounding
+        (:meth:`snap_tolerance`) of a cell face or the half-cell lattice count
+        as lying on it. Never a false True."""
         return self._core.line_of_sight(
             _point(p, self.ndim, "p"), _point(q, self.ndim, "q"), float(clearance)
         )
+
+    def snap_tolerance(self) -> np.ndarray:
+        """(d,) metres: start, goal and line-of-sight end points this close to
+        the half-cell lattice (cell corners, edge midpoints, centres) along an
+        axis count as lying on it — 8 ε (|x|max + n·s) per axis, a few units in
+        the last place of the coordinates."""
+        lo, hi = self.bounds
+        big = np.maximum(np.abs(lo), np.abs(hi))
+        n = np.asarray(self.shape, dtype=np.float64)
+        return 8.0 * np.finfo(np.float64).eps * (big + n * self._resolution)
+
+    def rounding_margin(self, clearance: float = 0.0) -> float:
+        """Metres: a margin covering every rounding between cell units and the
+        float waypoints of this grid (the planners replan at Δ + margin when no
+        float waypoints keep Δ exactly)."""
+        return self._core.rounding_margin(float(clearance))
 
     def distance_field(self) -> np.ndarray:
         """Exact D at every cell centre, (nx, ny[, nz]) float64 metres."""

@@ -30,8 +30,9 @@ import numbers
 
 import numpy as np
 
-from .errors import InvalidInputError
+from .errors import InvalidInputError, UnrepresentablePathError
 from .grid import OccupancyGrid, _point
+from .planning import MAX_EXPANSIONS, _with_margin
 from .result import PlanResult
 
 __all__ = ["DEFAULT_TURNING_RADIUS_CELLS", "hybrid_astar"]
@@ -150,25 +151,36 @@ def hybrid_astar(
         raise InvalidInputError(f"reverse must be a bool, got {reverse!r}")
     reverse_cost = _number(reverse_cost, "reverse_cost", at_least=1.0)
     if max_expansions is not None:
-        max_expansions = _count(max_expansions, "max_expansions", low=0)
+        max_expansions = min(_count(max_expansions, "max_expansions", low=0), MAX_EXPANSIONS)
     if timeout is not None:
         timeout = _number(timeout, "timeout", positive=True)
 
-    poses, dirs, expanded, generated, los, runtime, arc_length = grid._core.plan_hybrid(
-        [s[0], s[1], start_heading],
-        g,
-        goal_heading,
-        clearance,
-        turning_radius,
-        step,
-        heading_bins,
-        bool(reverse),
-        reverse_cost,
-        max_expansions,
-        timeout,
-    )
+    def run(margin: float) -> PlanResult:
+        raw = grid._core.plan_hybrid(
+            [s[0], s[1], start_heading],
+            g,
+            goal_heading,
+            margin,
+            turning_radius,
+            step,
+            heading_bins,
+            bool(reverse),
+            reverse_cost,
+            max_expansions,
+            timeout,
+        )
+        return _result(grid, raw, s, g, clearance, turning_radius, step, heading_bins, reverse)
+
+    try:
+        return run(clearance)
+    except UnrepresentablePathError:
+        return _with_margin(grid, run, clearance, "hybrid-astar")
+
+
+def _result(grid, raw, s, g, clearance, turning_radius, step, heading_bins, reverse) -> PlanResult:
+    poses, dirs, expanded, generated, los, runtime, arc_length = raw
     path = np.ascontiguousarray(poses[:, :2])
-    return PlanResult.from_path(
+    res = PlanResult.from_path(
         grid,
         path,
         method="hybrid-astar",
@@ -177,6 +189,8 @@ def hybrid_astar(
         runtime_s=runtime,
         nodes_generated=generated,
         los_checks=los,
+        start=s,
+        goal=g,
         extra={
             "poses": poses,
             "directions": dirs,
@@ -187,3 +201,6 @@ def hybrid_astar(
             "reverse": bool(reverse),
         },
     )
+    # the certified positions (the given start and goal, ulp moves) in the poses
+    poses[:, :2] = res.path
+    return res

@@ -58,9 +58,16 @@ def _clean(path) -> np.ndarray:
 
 
 def path_length(path) -> float:
-    """Euclidean length of a (K, d) polyline."""
+    """Euclidean length of a (K, d) polyline (scaled, so that neither huge nor
+    tiny coordinates overflow or underflow the squares)."""
     p = np.asarray(path, dtype=np.float64)
-    return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) if len(p) > 1 else 0.0
+    if len(p) < 2:
+        return 0.0
+    d = np.diff(p, axis=0)
+    scale = float(np.max(np.abs(d))) if d.size else 0.0
+    if not (scale > 0.0 and np.isfinite(scale)):
+        return 0.0 if scale == 0.0 else float("inf")
+    return float(np.linalg.norm(d / scale, axis=1).sum() * scale)
 
 
 def turn_angles(path) -> np.ndarray:

@@ -8,8 +8,8 @@ any-angle shortest paths, 2D, Δ = 0) run in the Rust core;
 radius, 2D, Rust core, :mod:`hevc_otpa.hybrid`) and ``"rrt*"`` /
 ``"rrt-connect"`` (OMPL with our certified checks, :mod:`hevc_otpa.sampling`)
 are the paper's other baselines. Every returned path is Δ-safe, certified
-exactly by the core, and its ``min_clearance`` is the exact minimum of D over
-the path.
+exactly for the float waypoints returned (``rust/src/certify.rs``), and its
+``min_clearance`` is a lower bound of the exact minimum of D over the path.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._core import hevc_default_weights
-from .errors import InvalidInputError, PlanningError
+from .errors import InvalidInputError, NoPathError, PlanningError, UnrepresentablePathError
 from .grid import OccupancyGrid, _point, _points
 from .result import PlanResult
 
@@ -90,7 +90,36 @@ def _check(grid, method: str, clearance: float):
     return clearance
 
 
-def _result(grid: OccupancyGrid, raw, method: str, clearance: float) -> PlanResult:
+#: ``max_expansions`` above this count as unlimited (the core counts in 63 bits)
+MAX_EXPANSIONS = 2**63 - 1
+
+
+def _limits(max_expansions, timeout) -> tuple[int | None, float | None]:
+    """Validated search limits: a non-negative integer count (huge values mean
+    unlimited) and a finite positive number of seconds."""
+    if max_expansions is not None:
+        if isinstance(max_expansions, (bool, np.bool_)) or not isinstance(
+            max_expansions, (int, np.integer)
+        ):
+            raise InvalidInputError(
+                f"max_expansions must be a non-negative integer or None, got {max_expansions!r}"
+            )
+        if max_expansions < 0:
+            raise InvalidInputError(f"max_expansions must be >= 0, got {max_expansions}")
+        max_expansions = min(int(max_expansions), MAX_EXPANSIONS)
+    if timeout is not None:
+        try:
+            timeout = float(timeout)
+        except (TypeError, ValueError):
+            raise InvalidInputError(
+                f"timeout must be a number of seconds, got {timeout!r}"
+            ) from None
+        if not (np.isfinite(timeout) and timeout > 0):
+            raise InvalidInputError(f"timeout must be finite and > 0 seconds, got {timeout}")
+    return max_expansions, timeout
+
+
+def _result(grid: OccupancyGrid, raw, method: str, clearance: float, start, goal) -> PlanResult:
     path, expanded, generated, los, runtime = raw
     return PlanResult.from_path(
         grid,
@@ -101,7 +130,22 @@ def _result(grid: OccupancyGrid, raw, method: str, clearance: float) -> PlanResu
         runtime_s=runtime,
         nodes_generated=generated,
         los_checks=los,
+        start=start,
+        goal=goal,
     )
+
+
+def _with_margin(grid: OccupancyGrid, run, clearance: float, method: str):
+    """Rerun a planner at Δ + the grid's rounding margin after its path at Δ
+    could not be represented in floats; the result is certified at Δ."""
+    margin = grid.rounding_margin(clearance)
+    try:
+        return run(clearance + margin)
+    except (InvalidInputError, NoPathError) as e:
+        raise UnrepresentablePathError(
+            f"{method}: the only paths found keep Δ = {clearance} m in exact arithmetic but "
+            f"not in float64 coordinates, and none keeps Δ + {margin:.3g} m ({e})"
+        ) from None
 
 
 def plan(
@@ -147,6 +191,8 @@ def plan(
         No Δ-safe path exists (``SearchLimitError`` when a limit was hit).
     """
     clearance = _check(grid, method, clearance)
+    if method != "hybrid-astar":
+        max_expansions, timeout = _limits(max_expansions, timeout)
     if method == "hybrid-astar":
         from .hybrid import hybrid_astar
 
@@ -174,8 +220,24 @@ def plan(
         return plan_rrt(grid, s, g, clearance, method, timeout=timeout, **options)
     if options:
         raise InvalidInputError(f"unexpected options for method {method!r}: {sorted(options)}")
-    raw = grid._core.plan(method, s, g, clearance, max_expansions, timeout, _weights(weights))
-    return _result(grid, raw, method, clearance)
+    w = _weights(weights)
+    raw = grid._core.plan(method, s, g, clearance, max_expansions, timeout, w)
+    try:
+        return _result(grid, raw, method, clearance, s, g)
+    except UnrepresentablePathError:
+        return _with_margin(
+            grid,
+            lambda d: _result(
+                grid,
+                grid._core.plan(method, s, g, d, max_expansions, timeout, w),
+                method,
+                clearance,
+                s,
+                g,
+            ),
+            clearance,
+            method,
+        )
 
 
 def plan_many(
@@ -203,6 +265,7 @@ def plan_many(
         )
     if errors not in ("raise", "none", "return"):
         raise InvalidInputError(f"errors must be 'raise', 'none' or 'return', got {errors!r}")
+    max_expansions, timeout = _limits(max_expansions, timeout)
     s = _points(starts, grid.ndim, "starts")
     g = _points(goals, grid.ndim, "goals")
     if s.shape != g.shape:
@@ -211,13 +274,22 @@ def plan_many(
     raw_all = grid._core.plan_many(
         method, s, g, clearance, max_expansions, timeout, _weights(weights)
     )
-    for raw in raw_all:
-        if isinstance(raw, BaseException):
-            if errors == "raise":
-                raise raw
-            out.append(None if errors == "none" else raw)
-        else:
-            out.append(_result(grid, raw, method, clearance))
+    for a, b, raw in zip(s, g, raw_all, strict=True):
+        if not isinstance(raw, BaseException):
+            try:
+                out.append(_result(grid, raw, method, clearance, a, b))
+                continue
+            except UnrepresentablePathError:
+                try:
+                    out.append(
+                        plan(grid, a, b, method, clearance, weights, max_expansions, timeout)
+                    )
+                    continue
+                except PlanningError as e:
+                    raw = e
+        if errors == "raise":
+            raise raw
+        out.append(None if errors == "none" else raw)
     return out
 
 

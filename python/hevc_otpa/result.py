@@ -22,7 +22,10 @@ class PlanResult:
     runtime_s : float
         Wall-clock time of the search, seconds.
     min_clearance : float
-        Exact minimum of D(x) over every point of the path, metres.
+        Minimum of D(x) over every point of the path, metres: a certified
+        lower bound of the exact value, never above it (the float value less
+        a rounding bound of ~1e-13 relative, or exactly Δ where the exact
+        test proved D ≥ Δ along a segment that hugs Δ).
     method : str
         Planner that produced the path.
     clearance : float
@@ -61,17 +64,40 @@ class PlanResult:
         nodes_generated: int = 0,
         los_checks: int = 0,
         extra: dict | None = None,
+        start=None,
+        goal=None,
     ) -> PlanResult:
-        """A result for ``path`` on ``grid``, with the derived fields (length,
-        exact minimum clearance, turning and curvature) computed once, here."""
-        from . import metrics
+        """A certified result for ``path`` on ``grid``, with the derived fields
+        (length, minimum clearance, turning and curvature) computed once, here.
 
+        The float waypoints are certified Δ-safe *exactly* (rational
+        arithmetic where the float test cannot decide; ``rust/src/certify.rs``):
+        waypoints rounding left an ulp on the wrong side of Δ are moved by
+        single ulps. ``start`` / ``goal`` (the caller's points) become
+        ``path[0]`` / ``path[-1]`` when they are exactly Δ-safe. Raises
+        ``UnrepresentablePathError`` when no such waypoints exist.
+        """
+        from . import metrics
+        from .errors import UnrepresentablePathError
+
+        out = grid._core.certify_path(
+            np.ascontiguousarray(path, dtype=np.float64),
+            float(clearance),
+            None if start is None else [float(v) for v in start],
+            None if goal is None else [float(v) for v in goal],
+        )
+        if out is None:
+            raise UnrepresentablePathError(
+                f"{method}: the path is Δ-safe in cell units but no float64 waypoints "
+                f"near it keep Δ = {clearance} m exactly"
+            )
+        path, lower = out
         return cls(
             path=path,
             length=metrics.path_length(path),
             nodes_expanded=int(nodes_expanded),
             runtime_s=float(runtime_s),
-            min_clearance=grid.path_clearance(path),
+            min_clearance=float(lower),
             method=method,
             clearance=float(clearance),
             nodes_generated=int(nodes_generated),

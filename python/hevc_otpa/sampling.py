@@ -114,6 +114,8 @@ def plan_rrt(
         runtime_s=runtime,
         nodes_generated=res.stats.get("valid_calls", 0),
         los_checks=res.stats.get("motion_calls", 0),
+        start=start,
+        goal=goal,
         extra={
             "raw_path": res.raw_path,
             "raw_length": metrics.path_length(res.raw_path),

@@ -248,7 +248,13 @@ struct SegQuery<'a, const D: usize> {
     stop_sq: f64,
     lo: [f64; D],
     hi: [f64; D],
+    /// Collect mode: every run box within `sqrt(best_sq)` (kept fixed) is
+    /// pushed here instead of lowering `best_sq`.
+    sink: Option<Vec<RunBox<D>>>,
 }
+
+/// An occupied run as a closed box `[lo, hi]` in cell units (integer bounds).
+pub type RunBox<const D: usize> = ([f64; D], [f64; D]);
 
 impl<const D: usize> SegQuery<'_, D> {
     fn done(&self) -> bool {
@@ -274,7 +280,11 @@ impl<const D: usize> SegQuery<'_, D> {
                 self.lo[a] = runs[k][0] as f64;
                 self.hi[a] = runs[k][1] as f64;
                 let (e, _) = segment_box_sq(&self.p, &self.d, &self.lo, &self.hi, 0.0, 1.0);
-                if e < self.best_sq {
+                if let Some(sink) = self.sink.as_mut() {
+                    if e <= self.best_sq {
+                        sink.push((self.lo, self.hi));
+                    }
+                } else if e < self.best_sq {
                     self.best_sq = e;
                     if self.done() {
                         return;
@@ -349,10 +359,37 @@ pub fn segment_clearance_capped<const D: usize>(
         stop_sq: stop * stop,
         lo: [0.0; D],
         hi: [0.0; D],
+        sink: None,
     };
     sq.visit(0, 0, 0.0, 1.0);
     best = sq.best_sq.sqrt();
     best
+}
+
+/// Every occupied run box whose (floating-point) distance to the segment
+/// `p → q` is at most `r`, cell units. The grid's outside is not included.
+pub fn segment_runs_within<const D: usize>(
+    g: &Grid<D>,
+    p: &[f64; D],
+    q: &[f64; D],
+    r: f64,
+) -> Vec<RunBox<D>> {
+    let mut d = [0.0; D];
+    for a in 0..D {
+        d[a] = q[a] - p[a];
+    }
+    let mut sq = SegQuery {
+        g,
+        p: *p,
+        d,
+        best_sq: r * r,
+        stop_sq: 0.0,
+        lo: [0.0; D],
+        hi: [0.0; D],
+        sink: Some(Vec::new()),
+    };
+    sq.visit(0, 0, 0.0, 1.0);
+    sq.sink.unwrap_or_default()
 }
 
 /// Exact minimum of D along the segment `p → q` (cell units).

@@ -12,6 +12,10 @@ use crate::error::{invalid, Result};
 /// Largest grid accepted, in cells (guards memory: 1 byte + runs per cell).
 pub const MAX_CELLS: usize = 1 << 28;
 
+/// Largest float spacing of the coordinates inside a grid box, as a fraction
+/// of the cell side (2⁻¹⁶).
+pub const RESOLVABLE: f64 = 1.0 / (1u64 << 16) as f64;
+
 /// An immutable `D`-dimensional occupancy grid (`D` = 2 or 3).
 #[derive(Debug, Clone)]
 pub struct Grid<const D: usize> {
@@ -23,6 +27,8 @@ pub struct Grid<const D: usize> {
     run_start: Vec<u32>,
     runs: Vec<[u32; 2]>,
     n_occupied: usize,
+    /// Per axis, the snapping tolerance of [`Grid::to_cell_units_snapped`], cells.
+    snap_tol: [f64; D],
     /// Valid Δ = 0 moves per cell of the cell-centre graph, built on first use.
     pub(crate) zero_moves: std::sync::OnceLock<Vec<u32>>,
 }
@@ -51,6 +57,7 @@ impl<const D: usize> Grid<D> {
             }
         }
         let mut n: usize = 1;
+        let mut snap_tol = [0.0; D];
         for (a, &s) in shape.iter().enumerate() {
             if s == 0 {
                 return Err(invalid(format!("grid is empty: shape[{a}] = 0")));
@@ -59,6 +66,21 @@ impl<const D: usize> Grid<D> {
                 return Err(invalid(format!("shape[{a}] = {s} is too large")));
             }
             n = n.saturating_mul(s);
+            // The grid box must be finite and its cells far wider than the
+            // float spacing of the coordinates there (the world certificate
+            // moves waypoints by single ulps; `certify.rs`).
+            let upper = origin[a] + s as f64 * resolution;
+            let big = origin[a].abs().max(upper.abs());
+            let spacing = big.next_up() - big;
+            if !upper.is_finite() || spacing > resolution * RESOLVABLE {
+                return Err(invalid(format!(
+                    "origin[{a}] = {} with resolution {resolution} m: float64 coordinates near \
+                     {big:e} m are {spacing:e} m apart, too coarse to resolve cells of \
+                     {resolution} m (move the origin closer to the map or use larger cells)",
+                    origin[a]
+                )));
+            }
+            snap_tol[a] = 8.0 * f64::EPSILON * (big / resolution + s as f64);
         }
         if n > MAX_CELLS {
             return Err(invalid(format!(
@@ -111,6 +133,7 @@ impl<const D: usize> Grid<D> {
             run_start,
             runs,
             n_occupied,
+            snap_tol,
             zero_moves: std::sync::OnceLock::new(),
         })
     }
@@ -201,29 +224,38 @@ impl<const D: usize> Grid<D> {
         u
     }
 
-    /// World metres → cell units, with coordinates within `1e-9` cells of the
-    /// half-cell lattice snapped onto it. World points such as `origin + 3 s`
-    /// rarely convert to exact multiples (e.g. `(0.05 - -1.5) / 0.05`), and
-    /// the Δ = 0 rules depend on whether a point lies exactly on a grid plane
-    /// or a segment exactly through a lattice vertex.
+    /// World metres → cell units, with coordinates within float rounding of
+    /// the half-cell lattice snapped onto it. World points such as
+    /// `origin + 3 s` rarely convert to exact multiples (e.g.
+    /// `(0.05 - -1.5) / 0.05`), and the Δ = 0 rules depend on whether a point
+    /// lies exactly on a grid plane. The tolerance ([`Grid::snap_tolerance`])
+    /// is 8 ε (|x|max / s + n) cells per axis — a few units in the last place
+    /// of the coordinates, never a physical distance.
     #[inline]
     pub fn to_cell_units_snapped(&self, x: &[f64; D]) -> [f64; D] {
         let mut u = self.to_cell_units(x);
-        for v in u.iter_mut() {
+        for (a, v) in u.iter_mut().enumerate() {
             let r = (*v * 2.0).round() / 2.0;
-            if (*v - r).abs() < 1e-9 {
+            if (*v - r).abs() <= self.snap_tol[a] {
                 *v = r;
             }
         }
         u
     }
 
-    /// Cell units → world metres.
+    /// The snapping tolerance of axis `a`, cells (see
+    /// [`Grid::to_cell_units_snapped`]).
+    pub fn snap_tolerance(&self, a: usize) -> f64 {
+        self.snap_tol[a]
+    }
+
+    /// Cell units → world metres, correctly rounded (one rounding of the
+    /// exact `origin + u·resolution`).
     #[inline]
     pub fn to_world(&self, u: &[f64; D]) -> [f64; D] {
         let mut x = [0.0; D];
         for a in 0..D {
-            x[a] = self.origin[a] + u[a] * self.resolution;
+            x[a] = u[a].mul_add(self.resolution, self.origin[a]);
         }
         x
     }

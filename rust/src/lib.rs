@@ -15,9 +15,11 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod arm;
+pub mod certify;
 pub mod clearance;
 pub mod edt;
 pub mod error;
+pub mod exact;
 pub mod grid;
 pub mod los;
 pub mod movingai;

@@ -93,7 +93,14 @@ pub fn point_valid_zero<const D: usize>(g: &Grid<D>, u: &[f64; D]) -> bool {
             low[a] = f as i64;
         }
     }
-    let free = cube_free(g, &low, planes);
+    cube_valid(g, &low, planes)
+}
+
+/// Whether a location whose local cube is given by its lower cell `low` and
+/// its on-plane axes `planes` is valid for Δ = 0: it touches at least one
+/// free cell, and its free cells are face-connected (not a pinch).
+pub(crate) fn cube_valid<const D: usize>(g: &Grid<D>, low: &[i64; D], planes: u8) -> bool {
+    let free = cube_free(g, low, planes);
     if free == 0 {
         return false;
     }

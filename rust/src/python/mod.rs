@@ -16,10 +16,11 @@ use rayon::prelude::*;
 
 mod arm;
 
+use crate::certify::{certify_path, line_of_sight_world, rounding_margin, Certifier};
 use crate::clearance::{point_clearance, segment_clearance};
 use crate::error::Error;
 use crate::grid::Grid;
-use crate::los::{line_of_sight, point_valid_zero};
+use crate::los::point_valid_zero;
 use crate::search::hevc::{hevc, Lattice, Weights};
 use crate::search::hybrid_astar::{hybrid_astar, HybridConfig, HybridQuery};
 use crate::search::visgraph::{visgraph, VisGraph};
@@ -254,18 +255,40 @@ fn query<const D: usize>(
 ) -> PyResult<Query<D>> {
     let s = arr::<D>(py, "start", start)?;
     let t = arr::<D>(py, "goal", goal)?;
-    let delta = clearance / g.resolution();
-    let (s, t) = if delta == 0.0 {
-        (g.to_cell_units_snapped(&s), g.to_cell_units_snapped(&t))
-    } else {
-        (g.to_cell_units(&s), g.to_cell_units(&t))
-    };
+    let delta = margin_cells(py, g, clearance)?;
+    // Within float rounding of the half-cell lattice, ends are taken to be on
+    // it (the returned path starts at the given point if that is exactly
+    // safe, otherwise at the nearest float of the lattice point that is).
     Ok(Query {
-        start: s,
-        goal: t,
+        start: g.to_cell_units_snapped(&s),
+        goal: g.to_cell_units_snapped(&t),
         delta,
         limits,
     })
+}
+
+/// Δ in cell units; a positive Δ must stay positive there.
+fn margin_cells<const D: usize>(py: Python<'_>, g: &Grid<D>, clearance: f64) -> PyResult<f64> {
+    if !(clearance.is_finite() && clearance >= 0.0) {
+        return Err(bad(
+            py,
+            format!("clearance must be finite and >= 0, got {clearance}"),
+        ));
+    }
+    let delta = clearance / g.resolution();
+    if clearance > 0.0 && delta < f64::MIN_POSITIVE {
+        return Err(bad(
+            py,
+            format!(
+                "clearance {clearance:e} m is positive but vanishes at resolution {} m \
+                 (clearance / resolution underflows); use 0 for the touch-allowed rules \
+                 or a margin >= {:e} m",
+                g.resolution(),
+                f64::MIN_POSITIVE * g.resolution()
+            ),
+        ));
+    }
+    Ok(delta)
 }
 
 fn limits(py: Python<'_>, max_expansions: Option<i64>, timeout: Option<f64>) -> PyResult<Limits> {
@@ -517,14 +540,84 @@ impl CoreGrid {
         }
         with_grid!(self, g, D, {
             let (a, b) = (arr::<D>(py, "p", &p)?, arr::<D>(py, "q", &q)?);
-            let delta = clearance / g.resolution();
-            let (a, b) = if delta == 0.0 {
-                (g.to_cell_units_snapped(&a), g.to_cell_units_snapped(&b))
-            } else {
-                (g.to_cell_units(&a), g.to_cell_units(&b))
-            };
-            Ok(line_of_sight(g, &a, &b, delta))
+            margin_cells(py, g, clearance)?;
+            Ok(line_of_sight_world(g, &a, &b, clearance))
         })
+    }
+
+    /// Certifies a float world path exactly at `clearance` metres, moving
+    /// unpinned waypoints by single ulps where rounding left a segment unsafe
+    /// (`certify.rs`). `start` / `goal` (optional) replace the first / last
+    /// waypoint and stay fixed when they are exactly safe. Returns
+    /// `(path (K, d), min_clearance lower bound)`, or None when no float
+    /// waypoints near the given ones keep the margin.
+    #[pyo3(signature = (path, clearance, start=None, goal=None))]
+    fn certify_path<'py>(
+        &self,
+        py: Python<'py>,
+        path: PyReadonlyArray2<'py, f64>,
+        clearance: f64,
+        start: Option<Vec<f64>>,
+        goal: Option<Vec<f64>>,
+    ) -> PyResult<Option<(Bound<'py, PyArray2<f64>>, f64)>> {
+        let (k, d) = (path.shape()[0], path.shape()[1]);
+        if d != self.ndim() || k == 0 {
+            return Err(bad(
+                py,
+                format!(
+                    "path must have shape (K >= 1, {}), got ({k}, {d})",
+                    self.ndim()
+                ),
+            ));
+        }
+        let flat = path.as_array().to_owned().into_raw_vec_and_offset().0;
+        finite(py, "path", &flat)?;
+        let out = with_grid!(self, g, D, {
+            margin_cells(py, g, clearance)?;
+            let mut pts: Vec<[f64; D]> = flat
+                .chunks(D)
+                .map(|x| <[f64; D]>::try_from(x).unwrap())
+                .collect();
+            let ends = [
+                start.map(|v| arr::<D>(py, "start", &v)).transpose()?,
+                goal.map(|v| arr::<D>(py, "goal", &v)).transpose()?,
+            ];
+            for e in ends.iter().flatten() {
+                finite(py, "start/goal", e)?;
+            }
+            let g = g.clone();
+            detached(py, move || {
+                let cert = Certifier::new(&g, clearance);
+                let mut pins = [false; 2];
+                for (i, e) in ends.iter().enumerate() {
+                    if let Some(x) = e {
+                        if cert.segment(x, x, [true, true], true).safe {
+                            let at = if i == 0 { 0 } else { pts.len() - 1 };
+                            pts[at] = *x;
+                            pins[i] = true;
+                        }
+                    }
+                }
+                if pts.len() == 1 && pins != [true, true] {
+                    pins = [false, false];
+                }
+                certify_path(&g, &mut pts, clearance, pins)
+                    .map(|lb| (pts.iter().flatten().copied().collect::<Vec<f64>>(), lb))
+            })?
+        });
+        match out {
+            None => Ok(None),
+            Some((flat, lb)) => Ok(Some((flat.into_pyarray(py).reshape([k, d])?, lb))),
+        }
+    }
+
+    /// A margin (metres) covering the rounding between cell-unit paths and
+    /// float waypoints on this grid at `clearance` (see `certify.rs`).
+    fn rounding_margin(&self, clearance: f64) -> f64 {
+        match &self.inner {
+            AnyGrid::G2(g) => rounding_margin(g.as_ref(), clearance),
+            AnyGrid::G3(g) => rounding_margin(g.as_ref(), clearance),
+        }
     }
 
     /// Whether a point is a valid Δ = 0 location (not inside O, not a pinch).
