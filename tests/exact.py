@@ -258,3 +258,83 @@ def min_clearance_not_above(eg: ExactGrid, path, value: float) -> bool:
             if segment_box_d2(exact[a], exact[b], lo, hi) < v * v:
                 return False
     return True
+
+
+# ----------------------------------------------------------------- workload
+#: awkward cell sizes (m): binary-friendly, decimal, thirds, tiny, large
+RESOLUTIONS = (0.05, 0.1, 0.3, 1.0 / 3.0, 0.7, 1.0, 2.5, 1e-3, 123.456)
+#: every planner of ``ho.plan`` per grid dimension
+METHODS_2D = ("hevc", "astar", "theta*", "lazy-theta*", "visgraph", "hybrid-astar", "rrt-connect")
+METHODS_3D = ("hevc", "astar", "theta*", "lazy-theta*", "rrt-connect")
+
+
+def random_case(rng: np.random.Generator, method: str | None = None):
+    """A seeded planning problem on a small random grid: ``(grid, start, goal,
+    clearance, method, options)``. Random resolution and origin (including a
+    UTM-like one), Δ = 0, on and a few ulps around half-integers of the cell
+    size, or uniform; ends on the half-cell lattice (computed as a user would,
+    ``origin + s*u``) or anywhere in free cells."""
+    import hevc_otpa as ho
+
+    dim = 2 if method in METHODS_2D and method not in METHODS_3D else int(rng.choice([2, 3]))
+    if method is None:
+        method = str(rng.choice(METHODS_2D if dim == 2 else METHODS_3D))
+    if method in ("visgraph", "hybrid-astar"):
+        dim = 2
+    shape = tuple(int(n) for n in rng.integers(3, 13 if dim == 2 else 7, size=dim))
+    occ = rng.random(shape) < rng.uniform(0.0, 0.35)
+    s = float(rng.choice(RESOLUTIONS)) if rng.random() < 0.8 else float(rng.uniform(1e-3, 10))
+    kind = rng.integers(3)
+    origin = (
+        np.zeros(dim)
+        if kind == 0
+        else rng.uniform(-50, 50, dim)
+        if kind == 1
+        else np.array([4.9e6, 5.3e6, 120.0][:dim]) + rng.uniform(-1, 1, dim)
+    )
+    grid = ho.OccupancyGrid(occ, resolution=s, origin=tuple(float(v) for v in origin))
+    mode = rng.integers(4)
+    if method == "visgraph" or mode == 0:
+        delta = 0.0
+    elif mode == 1:
+        delta = int(rng.integers(1, 4)) * s / 2
+    elif mode == 2:
+        delta = int(rng.integers(1, 4)) * s / 2
+        for _ in range(int(rng.integers(1, 3))):
+            delta = float(np.nextafter(delta, np.inf if rng.random() < 0.5 else 0.0))
+    else:
+        delta = float(rng.uniform(0.0, 1.5 * s))
+    pts = []
+    for _ in range(64):
+        if rng.random() < 0.7:  # the half-cell lattice, as a user computes it
+            u = rng.integers(0, 2 * np.asarray(shape) + 1) / 2.0
+            x = np.asarray(origin) + s * u
+        else:
+            x = np.asarray(origin) + s * rng.uniform(0, np.asarray(shape))
+        try:
+            grid._core.check_endpoint(list(x), delta, "end")
+            pts.append(x)
+        except ValueError:
+            pass
+        if len(pts) == 2:
+            break
+    if len(pts) < 2:
+        return None
+    options = {}
+    if method == "rrt-connect":
+        options = {"timeout": 0.05, "seed": int(rng.integers(1, 2**31))}
+    return grid, pts[0], pts[1], delta, method, options
+
+
+def check_result(eg: ExactGrid, res, clearance: float, start, goal, grid) -> list[str]:
+    """Everything the API promises about a returned path, checked exactly."""
+    problems = path_violations(eg, res.path, clearance)
+    if clearance > 0 and not res.min_clearance >= clearance:
+        problems.append(f"min_clearance {res.min_clearance!r} < Δ = {clearance!r}")
+    if not min_clearance_not_above(eg, res.path, res.min_clearance):
+        problems.append(f"min_clearance {res.min_clearance!r} is above the exact minimum")
+    tol = grid.snap_tolerance()
+    for name, want, got in (("start", start, res.path[0]), ("goal", goal, res.path[-1])):
+        if np.any(np.abs(np.asarray(got) - np.asarray(want)) > tol):
+            problems.append(f"path {name} {got.tolist()} is not the given {name} {list(want)}")
+    return problems

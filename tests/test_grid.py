@@ -25,12 +25,18 @@ def test_shape_bounds_and_conversions():
     np.testing.assert_allclose(d, [0.0, min(0.3, 0.2)])  # 0.2 m to the left border of the grid
 
 
-def test_no_copy_and_read_only():
+def test_owns_its_occupancy_and_is_read_only():
+    # issue 12, item 4: the grid kept a view of the caller's array while the
+    # core kept a copy; mutating the array made the two disagree.
     occ = np.zeros((5, 5), dtype=bool)
     g = ho.OccupancyGrid(occ)
-    assert np.shares_memory(g.occupied, occ)
+    assert not np.shares_memory(g.occupied, occ)
     with pytest.raises(ValueError):
         g.occupied[0, 0] = True
+    occ[2, :] = True  # a wall the grid must not see
+    assert not g.occupied.any()
+    assert g.line_of_sight([0.5, 0.5], [4.5, 4.5])
+    assert g.clearance([[2.5, 2.5]])[0] == pytest.approx(2.5)
 
 
 @pytest.mark.parametrize(

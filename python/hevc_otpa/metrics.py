@@ -49,25 +49,26 @@ __all__ = [
 ]
 
 
+def _norms(d: np.ndarray) -> np.ndarray:
+    """Row norms of (N, d), scaled so that huge or tiny coordinates (resolution
+    1e300 or 1e-300) neither overflow nor underflow the squares."""
+    scale = np.max(np.abs(d), axis=1) if d.size else np.zeros(len(d))
+    safe = np.where(scale > 0, scale, 1.0)
+    return np.linalg.norm(d / safe[:, None], axis=1) * scale
+
+
 def _clean(path) -> np.ndarray:
     p = np.asarray(path, dtype=np.float64)
     if len(p) < 2:
         return p
-    keep = np.r_[True, np.linalg.norm(np.diff(p, axis=0), axis=1) > 0]
+    keep = np.r_[True, _norms(np.diff(p, axis=0)) > 0]
     return p[keep]
 
 
 def path_length(path) -> float:
-    """Euclidean length of a (K, d) polyline (scaled, so that neither huge nor
-    tiny coordinates overflow or underflow the squares)."""
+    """Euclidean length of a (K, d) polyline."""
     p = np.asarray(path, dtype=np.float64)
-    if len(p) < 2:
-        return 0.0
-    d = np.diff(p, axis=0)
-    scale = float(np.max(np.abs(d))) if d.size else 0.0
-    if not (scale > 0.0 and np.isfinite(scale)):
-        return 0.0 if scale == 0.0 else float("inf")
-    return float(np.linalg.norm(d / scale, axis=1).sum() * scale)
+    return float(_norms(np.diff(p, axis=0)).sum()) if len(p) > 1 else 0.0
 
 
 def turn_angles(path) -> np.ndarray:
@@ -76,6 +77,7 @@ def turn_angles(path) -> np.ndarray:
     if len(p) < 3:
         return np.zeros(0)
     a = np.diff(p, axis=0)
+    a /= np.max(np.abs(a), axis=1, keepdims=True)  # scaled: no overflow, no underflow
     a /= np.linalg.norm(a, axis=1, keepdims=True)
     cos = np.clip(np.einsum("ij,ij->i", a[:-1], a[1:]), -1.0, 1.0)
     return np.arccos(cos)
@@ -91,7 +93,7 @@ def curvature_profile(path) -> tuple[np.ndarray, np.ndarray]:
     p = _clean(path)
     if len(p) < 2:
         return np.zeros(len(p)), np.zeros(len(p))
-    seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    seg = _norms(np.diff(p, axis=0))
     w = np.zeros(len(p))
     w[:-1] += seg / 2
     w[1:] += seg / 2
@@ -126,7 +128,7 @@ def resample(path, step: float | None = None, *, segments: int | None = None) ->
     p = _clean(path)
     if len(p) < 2:
         return p.copy()
-    cum = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))]
+    cum = np.r_[0.0, np.cumsum(_norms(np.diff(p, axis=0)))]
     n = int(segments) if segments is not None else max(1, int(np.ceil(cum[-1] / float(step))))
     s = np.linspace(0.0, cum[-1], n + 1)
     return np.stack([np.interp(s, cum, p[:, j]) for j in range(p.shape[1])], axis=1)

@@ -191,7 +191,7 @@ def plan(
         No Δ-safe path exists (``SearchLimitError`` when a limit was hit).
     """
     clearance = _check(grid, method, clearance)
-    if method != "hybrid-astar":
+    if method in CORE_METHODS:
         max_expansions, timeout = _limits(max_expansions, timeout)
     if method == "hybrid-astar":
         from .hybrid import hybrid_astar

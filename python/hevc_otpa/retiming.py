@@ -10,15 +10,18 @@
 - joint torque limits ``|RNEA(q, q̇, q̈)| ≤ τ_max`` (URDF ``effort`` ×
   ``torque_scale``), Pinocchio's RNEA being the inverse dynamics,
 
-and then **verifies the sampled output independently** (velocity, acceleration,
-RNEA torque and position limits on every sample). TOPP-RA enforces the limits
-at its gridpoints only; between them (and at switching points) the sampled
-output overshoots. When a check fails the violated per-joint limits handed to
-TOPP-RA are tightened by the measured overshoot (and, from the second
-tightening on, the grid is refined) and the problem is solved again, up to
-``max_tighten`` times. A trajectory is returned only if every sample is
-within ``tolerance`` of every limit; otherwise :class:`RetimingError` says
-which constraint failed at which sample.
+and then **verifies the output independently**: RNEA torque and positions on
+every sample, velocity and acceleration over the whole motion — on each piece
+where the path's spline span and TOPP-RA's constant path acceleration are
+fixed, ``q̈`` is a quadratic in ``s`` whose peak is computed exactly
+(:func:`continuous_peaks`), so the bound holds between the samples as well.
+TOPP-RA enforces the limits at its gridpoints only; between them (and at
+switching points) its output overshoots. When a check fails the violated
+per-joint limits handed to TOPP-RA are tightened by the measured overshoot
+(aiming 0.1 % below; from the second tightening on, the grid is refined) and
+the problem is solved again, up to ``max_tighten`` times. A trajectory is
+returned only if every check is within ``tolerance`` (default 0) of every
+limit; otherwise :class:`RetimingError` says which constraint failed.
 
 :func:`trapezoidal_timing` is the simple reference: stop at each waypoint,
 time-optimal trapezoidal (or triangular) velocity profile along each
@@ -45,6 +48,7 @@ __all__ = [
     "PolylinePath",
     "RetimeLimits",
     "chord_length_path",
+    "continuous_peaks",
     "default_acceleration_limit",
     "limit_ratios",
     "resolve_limits",
@@ -70,6 +74,9 @@ GENERIC_ACCELERATION_FACTOR = 2.0
 _POSITION_SLACK = 1e-6
 # Largest grid the refinement may reach.
 _MAX_GRIDPOINTS = 4000
+# A tightened limit aims this factor below the nominal one (0.1 %), so that
+# the re-solved trajectory lands inside rather than on the limit.
+_AIM = 1.001
 
 _log = logging.getLogger(__name__)
 
@@ -325,6 +332,74 @@ def limit_ratios(
     return out
 
 
+def _knots(path: Any) -> np.ndarray | None:
+    """The s values between which ``path`` is one polynomial (spans, waypoints)."""
+    k = getattr(path, "breakpoints", None)
+    if k is None:
+        k = getattr(path, "ss_waypoints", None)
+    return None if k is None else np.asarray(k, dtype=np.float64).reshape(-1)
+
+
+def _quadratic_peak(f: np.ndarray) -> np.ndarray:
+    """max |f| over [-1, 1] of the quadratics with values ``f[0], f[1], f[2]``
+    at -1, 0, 1 (arrays of any matching shape)."""
+    fa, fm, fb = f
+    c1 = 0.5 * (fb - fa)
+    c2 = 0.5 * (fa + fb) - fm
+    peak = np.maximum(np.abs(fa), np.abs(fb))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x = -c1 / (2.0 * c2)
+        inside = (c2 != 0) & (np.abs(x) < 1.0)
+        vertex = np.abs(fm - c1 * c1 / (4.0 * c2))
+    return np.where(inside, np.maximum(peak, vertex), peak)
+
+
+def continuous_peaks(
+    path: Any, scaling: TimeScaling, sample_s: np.ndarray
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """Per-joint peaks of ``|q̇|`` and ``|q̈|`` over the whole motion, between
+    the samples too (rad/s, rad/s²), or None for a path of unknown structure.
+
+    Every path class of this package is a polynomial of degree ≤ 3 in ``s``
+    between its knots (``breakpoints`` or ``ss_waypoints``). On a piece where
+    the span and TOPP-RA's constant path acceleration ``u`` are fixed,
+    ``q̈(s) = q''(s)(ṡ_a² + 2u(s − s_a)) + q'(s)·u`` is a quadratic in ``s``, so
+    its peak is exact (up to rounding) from three evaluations. ``|q̇|`` is
+    bounded by its larger end value plus ``h²/8 · max|q⃛|`` on pieces no
+    longer than one sample interval ``h`` (``sample_s`` are the samples' path
+    parameters; ``q⃛ = dq̈/ds · ṡ``), within ~1e-4 relative of the true peak.
+    """
+    knots = _knots(path)
+    if knots is None:
+        return None
+    gp = scaling.gridpoints
+    inner = knots[(knots > gp[0]) & (knots < gp[-1])]
+    cuts = np.unique(np.concatenate([gp, inner, np.clip(sample_s, gp[0], gp[-1])]))
+    sa, sb = cuts[:-1], cuts[1:]
+    sm = 0.5 * (sa + sb)
+    sb_in = np.nextafter(sb, sa)  # the end of this piece, not the next span's start
+    idx = np.clip(np.searchsorted(gp, sm, side="right") - 1, 0, gp.size - 2)
+    u, v0, s0 = scaling.accelerations[idx], scaling.velocities[idx], gp[idx]
+    n = sa.size
+    pts = np.concatenate([sa, sm, sb_in])
+    d1 = np.asarray(path(pts, 1), dtype=np.float64).reshape(3, n, -1)
+    d2 = np.asarray(path(pts, 2), dtype=np.float64).reshape(3, n, -1)
+    sd2 = np.maximum(v0 * v0 + 2.0 * u * (pts.reshape(3, n) - s0), 0.0)
+    acc = d2 * sd2[..., None] + d1 * u[None, :, None]
+    # |q̇| ≤ max(|q̇_a|, |q̇_b|) + h²/8 · max|q⃛| (q̇ is C² on the piece), with
+    # q⃛ = dq̈/ds · ṡ and dq̈/ds the derivative of the quadratic.
+    sd = np.sqrt(sd2)
+    vel_ends = np.maximum(np.abs(d1[0] * sd[0][:, None]), np.abs(d1[2] * sd[2][:, None]))
+    half = 0.5 * (sb - sa)
+    c1 = 0.5 * (acc[2] - acc[0])
+    c2 = 0.5 * (acc[0] + acc[2]) - acc[1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        jerk = (np.abs(c1) + 2.0 * np.abs(c2)) / half[:, None] * np.maximum(sd[0], sd[2])[:, None]
+        h = np.where(sd[0] + sd[2] > 0, 2.0 * (sb - sa) / (sd[0] + sd[2]), 0.0)
+    vel = vel_ends + np.nan_to_num(h[:, None] ** 2 / 8.0 * jerk)
+    return vel.max(axis=0), _quadratic_peak(acc).max(axis=0)
+
+
 def _energy(t: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> float:
     """``∫ |τᵀ q̇| dt`` (J) by the trapezoid rule."""
     if t.size < 2:
@@ -514,7 +589,7 @@ def retime(
     torque: bool = True,
     rate: float = 1000.0,
     gridpoints: Any = None,
-    tolerance: float = 0.01,
+    tolerance: float = 0.0,
     max_tighten: int = 6,
     velocity_limit: Any = None,
     torque_limit: Any = None,
@@ -549,9 +624,11 @@ def retime(
         otherwise ``max(100, 10 × segments)`` plus the ``ss_waypoints``
         (≤ 1000 uniform points either way).
     tolerance : float
-        Allowed relative excess over a velocity/acceleration/torque limit on
-        the samples (0.01 = 1 %). Positions must stay within the joint limits
-        up to 1e-6 rad (retiming cannot fix geometry).
+        Allowed relative excess over a limit (default 0: none). Velocity and
+        acceleration are checked over the whole motion, between the samples
+        too (:func:`continuous_peaks`, for the package's path classes and
+        toppra's interpolators); torque on every sample. Positions must stay
+        within the joint limits up to 1e-6 rad (retiming cannot fix geometry).
     max_tighten : int
         Maximum number of tighten-and-resolve rounds after the first solve.
     velocity_limit, torque_limit : float or (nq,) array-like, optional
@@ -686,6 +763,12 @@ def retime(
                 index=k,
             )
         ratios = limit_ratios(qd, qdd, tau if limits.torque is not None else None, limits)
+        peaks = continuous_peaks(gpath, scaling, s)
+        if peaks is not None:
+            ratios["velocity"] = np.maximum(ratios["velocity"], peaks[0] / limits.velocity)
+            ratios["acceleration"] = np.maximum(
+                ratios["acceleration"], peaks[1] / limits.acceleration
+            )
         history.append(
             {
                 "round": it,
@@ -714,8 +797,8 @@ def retime(
             )
         for kind, r in violated.items():
             bad = r > 1.0 + tol
-            # Tighten by the measured overshoot, aiming at the nominal limit.
-            eff[kind] = np.divide(eff[kind], r, out=eff[kind].copy(), where=bad)
+            # Tighten by the measured overshoot, aiming just below the nominal limit.
+            eff[kind] = np.divide(eff[kind], r * _AIM, out=eff[kind].copy(), where=bad)
         if it >= 1 and gp.size < _MAX_GRIDPOINTS:
             gp = _refine(gp)
 

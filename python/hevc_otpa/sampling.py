@@ -73,8 +73,13 @@ def plan_rrt(
     if delta > 0:
 
         def valid(x: np.ndarray) -> bool:
-            p = x.tolist()
-            return core.segment_clearance(p, p) >= delta
+            # the planners' start/goal rule (ends within float rounding of the
+            # lattice count as on it), so OMPL accepts what plan() accepted
+            try:
+                core.check_endpoint(x.tolist(), delta, "state")
+            except ValueError:
+                return False
+            return True
 
     else:
 

@@ -59,8 +59,6 @@ pub struct End<const D: usize> {
     /// Per axis, `Some(k2)` when the point is the lattice value `k2 / 2`.
     snapped: [Option<i64>; D],
     exact: OnceCell<[Q; D]>,
-    /// Pinned: the point must stay where it is (a user's start or goal).
-    pinned: bool,
 }
 
 impl<const D: usize> End<D> {
@@ -101,18 +99,17 @@ impl<'g, const D: usize> Certifier<'g, D> {
     }
 
     /// The end for float world point `x`.
-    pub fn end(&self, x: &[f64; D], pinned: bool) -> End<D> {
+    pub fn end(&self, x: &[f64; D]) -> End<D> {
         End {
             world: *x,
             cells: self.g.to_cell_units(x),
             snapped: [None; D],
             exact: OnceCell::new(),
-            pinned,
         }
     }
 
     /// The end for `x` with coordinates within the snapping tolerance of
-    /// the half-cell lattice moved onto it (pinned).
+    /// the half-cell lattice moved onto it.
     pub fn snapped_end(&self, x: &[f64; D]) -> End<D> {
         let raw = self.g.to_cell_units(x);
         let cells = self.g.to_cell_units_snapped(x);
@@ -124,20 +121,19 @@ impl<'g, const D: usize> Certifier<'g, D> {
                 (cells[a] != raw[a] || k2 == k2.round()).then_some(k2 as i64)
             }),
             exact: OnceCell::new(),
-            pinned: true,
         }
     }
 
     /// Verdict for the segment between two float world points, with the
     /// lower bound of its clearance.
-    pub fn segment(&self, p: &[f64; D], q: &[f64; D], pins: [bool; 2], full: bool) -> Verdict {
-        self.check(&self.end(p, pins[0]), &self.end(q, pins[1]), full, true)
+    pub fn segment(&self, p: &[f64; D], q: &[f64; D]) -> Verdict {
+        self.check(&self.end(p), &self.end(q), true)
     }
 
-    /// Verdict for the segment `a → b`; `full` enables test 4; without
-    /// `want_lower` the float test stops as soon as it can decide (then
-    /// `lower` is only a bound of `min(D, Δ + ε)`).
-    pub fn check(&self, a: &End<D>, b: &End<D>, full: bool, want_lower: bool) -> Verdict {
+    /// Verdict for the segment `a → b`; without `want_lower` the float test
+    /// stops as soon as it can decide (then `lower` is only a bound of
+    /// `min(D, Δ + ε)`).
+    pub fn check(&self, a: &End<D>, b: &End<D>, want_lower: bool) -> Verdict {
         let g = self.g;
         let s = g.resolution();
         let (up, uq) = (&a.cells, &b.cells);
@@ -170,6 +166,9 @@ impl<'g, const D: usize> Certifier<'g, D> {
         if dc - err > 0.0 {
             return verdict(true, lower);
         }
+        if self.enters_deeply(a, b, 4.0 * err) {
+            return verdict(false, 0.0);
+        }
         let (frame, _) = self.frame();
         if let (Some(la), Some(lb)) = (lattice(frame, a), lattice(frame, b)) {
             return verdict(los_zero(g, &la, &lb), 0.0);
@@ -177,14 +176,95 @@ impl<'g, const D: usize> Certifier<'g, D> {
         if degenerate {
             return verdict(exact::point_valid_zero(g, frame, a.exact(frame)), 0.0);
         }
-        if self.strict_zero(a, b, 4.0 * err) {
-            return verdict(true, 0.0);
+        let ranges = self.contact_ranges(a, b, 8.0 * err);
+        let (pa, pb) = (a.exact(frame), b.exact(frame));
+        verdict(exact::segment_valid_zero(g, frame, pa, pb, &ranges), 0.0)
+    }
+
+    /// The parameter ranges (exact, from floats) where the segment comes within
+    /// `margin` cells of an occupied run or of the grid's outside; elsewhere
+    /// its clearance exceeds the rounding bound, so every point is valid.
+    fn contact_ranges(&self, a: &End<D>, b: &End<D>, margin: f64) -> Vec<(Q, Q)> {
+        let g = self.g;
+        let shape = g.shape();
+        let (p, q) = (&a.cells, &b.cells);
+        let len = (0..D).map(|ax| (q[ax] - p[ax]).powi(2)).sum::<f64>().sqrt();
+        let pad = if len > 0.0 { 2.0 * margin / len } else { 1.0 };
+        let mut boxes = segment_runs_within(g, p, q, margin);
+        for ax in 0..D {
+            let (mut lo, mut hi) = ([f64::NEG_INFINITY; D], [f64::INFINITY; D]);
+            hi[ax] = 0.0;
+            boxes.push((lo, hi));
+            lo[ax] = shape[ax] as f64;
+            hi[ax] = f64::INFINITY;
+            boxes.push((lo, hi));
         }
-        let full = full || (a.pinned && b.pinned);
-        verdict(
-            full && exact::segment_valid_zero(g, frame, a.exact(frame), b.exact(frame)),
-            0.0,
-        )
+        let mut spans: Vec<(f64, f64)> = Vec::new();
+        for (lo, hi) in &boxes {
+            let (mut t0, mut t1) = (0.0f64, 1.0f64);
+            for ax in 0..D {
+                let (l, h) = (lo[ax] - margin, hi[ax] + margin);
+                let d = q[ax] - p[ax];
+                if d == 0.0 {
+                    if p[ax] < l || p[ax] > h {
+                        t1 = -1.0;
+                    }
+                    continue;
+                }
+                let (ta, tb) = ((l - p[ax]) / d, (h - p[ax]) / d);
+                let (ta, tb) = if ta <= tb { (ta, tb) } else { (tb, ta) };
+                t0 = t0.max(ta);
+                t1 = t1.min(tb);
+            }
+            if t0 <= t1 {
+                spans.push(((t0 - pad).max(0.0), (t1 + pad).min(1.0)));
+            }
+        }
+        spans.sort_by(|x, y| x.0.total_cmp(&y.0));
+        let mut merged: Vec<(f64, f64)> = Vec::new();
+        for sp in spans {
+            match merged.last_mut() {
+                Some(m) if sp.0 <= m.1 => m.1 = m.1.max(sp.1),
+                _ => merged.push(sp),
+            }
+        }
+        merged
+            .into_iter()
+            .map(|(t0, t1)| (exact::q(t0), exact::q(t1)))
+            .collect()
+    }
+
+    /// A quick refusal for Δ = 0: the segment runs through the interior of an
+    /// occupied run, more than `margin` cells deep along a piece longer than
+    /// `margin` (floating point, far beyond its rounding), or leaves the grid.
+    fn enters_deeply(&self, a: &End<D>, b: &End<D>, margin: f64) -> bool {
+        let g = self.g;
+        let shape = g.shape();
+        let (p, q) = (&a.cells, &b.cells);
+        for x in [p, q] {
+            if (0..D).any(|ax| x[ax] < -margin || x[ax] > shape[ax] as f64 + margin) {
+                return true;
+            }
+        }
+        let len = (0..D).map(|ax| (q[ax] - p[ax]).powi(2)).sum::<f64>().sqrt();
+        segment_runs_within(g, p, q, 0.0).iter().any(|(lo, hi)| {
+            let (mut t0, mut t1) = (0.0f64, 1.0f64);
+            for ax in 0..D {
+                let (l, h) = (lo[ax] + margin, hi[ax] - margin);
+                let d = q[ax] - p[ax];
+                if d == 0.0 {
+                    if p[ax] <= l || p[ax] >= h {
+                        return false;
+                    }
+                    continue;
+                }
+                let (ta, tb) = ((l - p[ax]) / d, (h - p[ax]) / d);
+                let (ta, tb) = if ta <= tb { (ta, tb) } else { (tb, ta) };
+                t0 = t0.max(ta);
+                t1 = t1.min(tb);
+            }
+            (t1 - t0) * len > margin
+        })
     }
 
     /// Test 3 for Δ > 0: exact distance ≥ Δ to the grid's outside and to every
@@ -209,49 +289,6 @@ impl<'g, const D: usize> Certifier<'g, D> {
             .all(|(lo, hi)| {
                 let (lo, hi) = world_box(frame, lo, hi);
                 exact::segment_box_clear(pa, pb, &lo, &hi, delta_sq)
-            })
-    }
-
-    /// Test 3 for Δ = 0: the segment meets the closed obstacles (runs within
-    /// `r` cells, and the grid's outside) at most in a pinned end point, and
-    /// pinned end points are valid.
-    fn strict_zero(&self, a: &End<D>, b: &End<D>, r: f64) -> bool {
-        let g = self.g;
-        let (frame, _) = self.frame();
-        let shape = g.shape();
-        let (pa, pb) = (a.exact(frame), b.exact(frame));
-        for (e, x) in [(a, pa), (b, pb)] {
-            if e.pinned {
-                if !exact::point_valid_zero(g, frame, x) {
-                    return false;
-                }
-                continue;
-            }
-            for ax in 0..D {
-                if x[ax] <= frame.plane(ax, 0) || x[ax] >= frame.plane(ax, shape[ax] as i64) {
-                    return false;
-                }
-            }
-        }
-        // Both ends on one boundary plane: the whole segment runs along it.
-        for ax in 0..D {
-            for k in [0, shape[ax] as i64] {
-                let pl = frame.plane(ax, k);
-                if pa[ax] == pl && pb[ax] == pl {
-                    return false;
-                }
-            }
-        }
-        let zero = Q::from_integer(0.into());
-        let one = Q::from_integer(1.into());
-        segment_runs_within(g, &a.cells, &b.cells, r)
-            .iter()
-            .all(|(lo, hi)| {
-                let (lo, hi) = world_box(frame, lo, hi);
-                match exact::segment_box_clip(pa, pb, &lo, &hi) {
-                    None => true,
-                    Some((t0, t1)) => (t1 == zero && a.pinned) || (t0 == one && b.pinned),
-                }
             })
     }
 }
@@ -294,40 +331,89 @@ const NUDGE_BUDGET: usize = 4096;
 
 /// Certifies the float world polyline `path` at margin `delta` metres,
 /// moving unpinned waypoints by single ulps where rounding left a segment
-/// unsafe. `pins` says whether the first and the last point must stay.
-/// Returns a lower bound of the exact minimum clearance (metres), or `None`
-/// when no such move makes every segment safe (e.g. a passage exactly 2Δ
-/// wide whose centre line no float can represent); `path` is then left as
-/// it was given.
+/// unsafe. `pins` says whether the first and the last point must stay. When
+/// that is not enough, a free copy of each pinned end is added next to it (a
+/// start exactly on a corner first steps one ulp off it) and failing segments
+/// are halved, up to [`SUBDIVISIONS`] times. Returns a
+/// lower bound of the exact minimum clearance (metres), or `None` when no
+/// such moves make every segment safe (e.g. a passage exactly 2Δ wide whose
+/// centre line no float can represent); `path` is then left as it was.
 pub fn certify_path<const D: usize>(
     g: &Grid<D>,
-    path: &mut [[f64; D]],
+    path: &mut Vec<[f64; D]>,
     delta: f64,
     pins: [bool; 2],
 ) -> Option<f64> {
     let cert = Certifier::new(g, delta);
-    let k = path.len();
-    if k == 0 {
+    if path.is_empty() {
         return None;
     }
-    if k == 1 {
-        let v = cert.segment(&path[0], &path[0], [true, true], true);
+    if path.len() == 1 {
+        let v = cert.segment(&path[0], &path[0]);
         return v.safe.then_some(v.lower);
     }
+    let mut wide = path.clone();
+    let mut failing = match attempt(&cert, &mut wide, pins) {
+        Ok(lb) => {
+            *path = wide;
+            return Some(lb);
+        }
+        Err(f) => f,
+    };
+    if pins != [false, false] {
+        if pins[1] {
+            wide.insert(wide.len() - 1, *wide.last().unwrap());
+        }
+        if pins[0] {
+            wide.insert(1, wide[0]);
+        }
+    }
+    // Then halve the failing segments a few times: a segment that touches
+    // obstacles on both sides, or hugs Δ from a pinned end, may need a
+    // waypoint of its own to pass on the safe side of each contact.
+    for round in 0..=SUBDIVISIONS {
+        if round > 0 {
+            for &s in failing.iter().rev() {
+                let (a, b) = (wide[s], wide[s + 1]);
+                if a != b {
+                    wide.insert(s + 1, std::array::from_fn(|ax| 0.5 * a[ax] + 0.5 * b[ax]));
+                }
+            }
+        }
+        match attempt(&cert, &mut wide, pins) {
+            Ok(lb) => {
+                wide.dedup();
+                *path = wide;
+                return Some(lb);
+            }
+            Err(f) => failing = f,
+        }
+    }
+    None
+}
+
+/// Rounds of halving failing segments before [`certify_path`] gives up.
+const SUBDIVISIONS: usize = 3;
+
+/// One certification pass over `path` with single-ulp moves of the free
+/// waypoints next to failing segments. On failure `path` is restored and the
+/// segments that failed before any move are returned.
+fn attempt<const D: usize>(
+    cert: &Certifier<'_, D>,
+    path: &mut [[f64; D]],
+    pins: [bool; 2],
+) -> Result<f64, Vec<usize>> {
+    let k = path.len();
     let pinned = |i: usize| (i == 0 && pins[0]) || (i == k - 1 && pins[1]);
     let mut verdicts: Vec<Verdict> = path
         .windows(2)
-        .enumerate()
-        .map(|(i, w)| cert.segment(&w[0], &w[1], [pinned(i), pinned(i + 1)], false))
+        .map(|w| cert.segment(&w[0], &w[1]))
         .collect();
+    let lowest = |v: &[Verdict]| v.iter().map(|v| v.lower).fold(f64::INFINITY, f64::min);
     if verdicts.iter().all(|v| v.safe) {
-        return Some(
-            verdicts
-                .iter()
-                .map(|v| v.lower)
-                .fold(f64::INFINITY, f64::min),
-        );
+        return Ok(lowest(&verdicts));
     }
+    let failing: Vec<usize> = (0..k - 1).filter(|&s| !verdicts[s].safe).collect();
     let original = path.to_vec();
     let free: Vec<bool> = (0..k)
         .map(|i| {
@@ -346,57 +432,42 @@ pub fn certify_path<const D: usize>(
             j += 1;
         }
         let mut search = Nudge {
-            cert: &cert,
+            cert,
             path,
             original: &original,
             verdicts: &mut verdicts,
-            pinned: &pinned,
             budget: &mut budget,
         };
         if !search.assign(i, j) {
             path.copy_from_slice(&original);
-            return None;
+            return Err(failing);
         }
         i = j + 1;
     }
-    // Segments between two fixed points that failed: only the full test is left.
-    for (s, v) in verdicts.iter_mut().enumerate() {
-        if !v.safe {
-            *v = cert.segment(&path[s], &path[s + 1], [pinned(s), pinned(s + 1)], true);
-            if !v.safe {
-                path.copy_from_slice(&original);
-                return None;
-            }
-        }
+    if verdicts.iter().all(|v| v.safe) {
+        Ok(lowest(&verdicts))
+    } else {
+        path.copy_from_slice(&original);
+        Err(failing)
     }
-    Some(
-        verdicts
-            .iter()
-            .map(|v| v.lower)
-            .fold(f64::INFINITY, f64::min),
-    )
 }
 
 /// Depth-first search over single-ulp moves of consecutive free waypoints.
-struct Nudge<'a, 'g, const D: usize, F: Fn(usize) -> bool> {
+struct Nudge<'a, 'g, const D: usize> {
     cert: &'a Certifier<'g, D>,
     path: &'a mut [[f64; D]],
     original: &'a [[f64; D]],
     verdicts: &'a mut [Verdict],
-    pinned: &'a F,
     budget: &'a mut usize,
 }
 
-impl<const D: usize, F: Fn(usize) -> bool> Nudge<'_, '_, D, F> {
+impl<const D: usize> Nudge<'_, '_, D> {
     fn seg(&mut self, s: usize) -> bool {
         if *self.budget == 0 {
             return false;
         }
         *self.budget -= 1;
-        let pins = [(self.pinned)(s), (self.pinned)(s + 1)];
-        let v = self
-            .cert
-            .segment(&self.path[s], &self.path[s + 1], pins, false);
+        let v = self.cert.segment(&self.path[s], &self.path[s + 1]);
         self.verdicts[s] = v;
         v.safe
     }
@@ -511,11 +582,11 @@ pub fn line_of_sight_world<const D: usize>(
 ) -> bool {
     let cert = Certifier::new(g, delta);
     let (a, b) = if delta > 0.0 {
-        (cert.end(p, true), cert.end(q, true))
+        (cert.end(p), cert.end(q))
     } else {
         (cert.snapped_end(p), cert.snapped_end(q))
     };
-    cert.check(&a, &b, true, false).safe
+    cert.check(&a, &b, false).safe
 }
 
 #[cfg(test)]
@@ -541,17 +612,17 @@ mod tests {
                 let lb = certify_path(&g, &mut path, delta, [false, false]).expect("certified");
                 assert!(lb >= delta);
                 let c = Certifier::new(&g, delta);
-                assert!(c.segment(&path[0], &path[1], [true, true], true).safe);
+                assert!(c.segment(&path[0], &path[1]).safe);
             }
         }
         // 1.5 × 0.05 rounds to a float below the exact value, away from the wall:
         // safe as returned. Above the wall (y = 3.5) the rounding goes the other way.
         let (a, b) = (g.to_world(&[0.5, 3.5]), g.to_world(&[3.5, 3.5]));
         let c = Certifier::new(&g, delta);
-        let before = c.segment(&a, &b, [true, true], true).safe;
+        let before = c.segment(&a, &b).safe;
         let mut path = vec![a, b];
         assert!(certify_path(&g, &mut path, delta, [false, false]).is_some());
-        assert!(c.segment(&path[0], &path[1], [true, true], true).safe);
+        assert!(c.segment(&path[0], &path[1]).safe);
         assert_eq!(before, path == vec![a, b]);
     }
 

@@ -56,13 +56,18 @@ fn gap(x: f64, lo: f64, hi: f64) -> f64 {
     }
 }
 
-/// Exact `min(D(u), cap)` for a point in cell units, with the nearest point of
-/// O when it is closer than `cap` (otherwise `None`).
+/// Smallest cap the searches use: squares of smaller values would underflow
+/// (a cap of 1e-300 cells squared is 0, and every run would be pruned).
+const MIN_CAP: f64 = 1e-150;
+
+/// Exact `min(D(u), max(cap, 1e-150))` for a point in cell units, with the
+/// nearest point of O when it is closer than that cap (otherwise `None`).
 pub fn point_clearance<const D: usize>(
     g: &Grid<D>,
     u: &[f64; D],
     cap: f64,
 ) -> (f64, Option<[f64; D]>) {
+    let cap = cap.max(MIN_CAP);
     let (d_out, near_out) = outside_distance(g, u);
     let mut best_sq = cap * cap;
     let mut near = None;
@@ -328,8 +333,8 @@ impl<const D: usize> SegQuery<'_, D> {
     }
 }
 
-/// Exact `min(min_t D(p + t(q - p)), cap)` over the segment `p → q`, cell
-/// units. With `stop_below = Some(s)` the search returns early (with some
+/// Exact `min(min_t D(p + t(q - p)), max(cap, 1e-150))` over the segment
+/// `p → q`, cell units. With `stop_below = Some(s)` the search returns early (with some
 /// value `< s`) as soon as it proves the minimum is below `s`.
 pub fn segment_clearance_capped<const D: usize>(
     g: &Grid<D>,
@@ -342,7 +347,7 @@ pub fn segment_clearance_capped<const D: usize>(
     let (oq, _) = outside_distance(g, q);
     // D to the outside is concave along a segment inside the box: its minimum
     // is at an endpoint.
-    let mut best = cap.min(op).min(oq);
+    let mut best = cap.max(MIN_CAP).min(op).min(oq);
     let stop = stop_below.unwrap_or(0.0);
     if best <= 0.0 || best < stop {
         return best.max(0.0);

@@ -157,40 +157,6 @@ pub fn segment_box_clear<const D: usize>(
     true
 }
 
-/// The parameter interval `[t0, t1] ⊆ [0, 1]` over which the segment
-/// `p → q` lies in the closed box `[lo, hi]`, or `None` if it misses it.
-pub fn segment_box_clip<const D: usize>(
-    p: &[Q; D],
-    q: &[Q; D],
-    lo: &[Q; D],
-    hi: &[Q; D],
-) -> Option<(Q, Q)> {
-    let mut t0 = Q::zero();
-    let mut t1 = qi(1);
-    for a in 0..D {
-        let d = &q[a] - &p[a];
-        if d.is_zero() {
-            if p[a] < lo[a] || p[a] > hi[a] {
-                return None;
-            }
-            continue;
-        }
-        let ta = (&lo[a] - &p[a]) / &d;
-        let tb = (&hi[a] - &p[a]) / &d;
-        let (ta, tb) = if ta <= tb { (ta, tb) } else { (tb, ta) };
-        if ta > t0 {
-            t0 = ta;
-        }
-        if tb < t1 {
-            t1 = tb;
-        }
-        if t0 > t1 {
-            return None;
-        }
-    }
-    Some((t0, t1))
-}
-
 /// Whether the exact world point `x` is a valid Δ = 0 location: inside the
 /// closed grid box, not in the interior of O and not a pinch.
 pub fn point_valid_zero<const D: usize>(g: &Grid<D>, frame: &Frame<D>, x: &[Q; D]) -> bool {
@@ -214,48 +180,50 @@ pub fn point_valid_zero<const D: usize>(g: &Grid<D>, frame: &Frame<D>, x: &[Q; D
     cube_valid(g, &low, planes)
 }
 
-/// The exact Δ = 0 rule for the segment `p → q` (world, exact): every point
-/// is valid. The validity of a point depends only on which cells' closures
+/// The exact Δ = 0 rule for the segment `p → q` (world, exact), on the
+/// parameter ranges `ranges` (each `[t0, t1] ⊆ [0, 1]`): every point there is
+/// valid. The validity of a point depends only on which cells' closures
 /// contain it, which is constant between consecutive plane crossings, so it
-/// suffices to test the end points, every crossing and one point of every
-/// piece between crossings. Cost grows with the number of planes crossed.
+/// suffices to test the range ends, every crossing and one point of every
+/// piece between crossings. Cost grows with the planes crossed in the ranges.
 pub fn segment_valid_zero<const D: usize>(
     g: &Grid<D>,
     frame: &Frame<D>,
     p: &[Q; D],
     q: &[Q; D],
+    ranges: &[(Q, Q)],
 ) -> bool {
-    if !point_valid_zero(g, frame, p) || !point_valid_zero(g, frame, q) {
-        return false;
-    }
-    let (gp, gq) = (frame.guess(p), frame.guess(q));
-    let zero = Q::zero();
-    let one = qi(1);
-    let mut ts = vec![zero.clone(), one.clone()];
-    for a in 0..D {
-        let d = &q[a] - &p[a];
-        if d.is_zero() {
-            continue;
-        }
-        let (ka, _) = frame.locate(a, &p[a], gp[a]);
-        let (kb, _) = frame.locate(a, &q[a], gq[a]);
-        for k in ka.min(kb)..=ka.max(kb) + 1 {
-            let t = (frame.plane(a, k) - &p[a]) / &d;
-            if t > zero && t < one {
-                ts.push(t);
+    let at = |t: &Q| -> [Q; D] { std::array::from_fn(|a| &p[a] + t * (&q[a] - &p[a])) };
+    let two = qi(2);
+    for (t0, t1) in ranges {
+        let (x0, x1) = (at(t0), at(t1));
+        let (g0, g1) = (frame.guess(&x0), frame.guess(&x1));
+        let mut ts = vec![t0.clone(), t1.clone()];
+        for a in 0..D {
+            let d = &q[a] - &p[a];
+            if d.is_zero() {
+                continue;
+            }
+            let (ka, _) = frame.locate(a, &x0[a], g0[a]);
+            let (kb, _) = frame.locate(a, &x1[a], g1[a]);
+            for k in ka.min(kb)..=ka.max(kb) + 1 {
+                let t = (frame.plane(a, k) - &p[a]) / &d;
+                if t > *t0 && t < *t1 {
+                    ts.push(t);
+                }
             }
         }
-    }
-    ts.sort();
-    ts.dedup();
-    let two = qi(2);
-    let at = |t: &Q| -> [Q; D] { std::array::from_fn(|a| &p[a] + t * (&q[a] - &p[a])) };
-    for (i, w) in ts.windows(2).enumerate() {
-        if i > 0 && !point_valid_zero(g, frame, &at(&w[0])) {
+        ts.sort();
+        ts.dedup();
+        if !point_valid_zero(g, frame, &at(&ts[0])) {
             return false;
         }
-        if !point_valid_zero(g, frame, &at(&((&w[0] + &w[1]) / &two))) {
-            return false;
+        for w in ts.windows(2) {
+            if !point_valid_zero(g, frame, &at(&w[1]))
+                || !point_valid_zero(g, frame, &at(&((&w[0] + &w[1]) / &two)))
+            {
+                return false;
+            }
         }
     }
     true
@@ -299,28 +267,30 @@ mod tests {
     fn clip_and_zero_rules() {
         let g = grid(&["....", ".@..", "..@.", "...."]);
         let f = Frame::new(&g);
+        let all = [(Q::zero(), qi(1))];
         // touching the top edge of (1,1) along y = 1 is valid; slipping through the pinch (2,2) is not
-        assert!(segment_valid_zero(&g, &f, &qp([0.0, 1.0]), &qp([4.0, 1.0])));
+        assert!(segment_valid_zero(
+            &g,
+            &f,
+            &qp([0.0, 1.0]),
+            &qp([4.0, 1.0]),
+            &all
+        ));
         assert!(!segment_valid_zero(
             &g,
             &f,
             &qp([1.5, 2.5]),
-            &qp([2.5, 1.5])
+            &qp([2.5, 1.5]),
+            &all
         ));
         assert!(!segment_valid_zero(
             &g,
             &f,
             &qp([0.5, 0.5]),
-            &qp([3.5, 3.5])
+            &qp([3.5, 3.5]),
+            &all
         ));
         assert!(!point_valid_zero(&g, &f, &qp([2.0, 2.0])));
         assert!(point_valid_zero(&g, &f, &qp([1.0, 1.0])));
-        let (lo, hi) = (qp([1.0, 1.0]), qp([2.0, 2.0]));
-        let (t0, t1) = segment_box_clip(&qp([0.0, 1.0]), &qp([4.0, 1.0]), &lo, &hi).unwrap();
-        assert_eq!(
-            (t0, t1),
-            (Q::new(1.into(), 4.into()), Q::new(1.into(), 2.into()))
-        );
-        assert!(segment_box_clip(&qp([0.0, 0.5]), &qp([4.0, 0.5]), &lo, &hi).is_none());
     }
 }

@@ -591,7 +591,7 @@ impl CoreGrid {
                 let mut pins = [false; 2];
                 for (i, e) in ends.iter().enumerate() {
                     if let Some(x) = e {
-                        if cert.segment(x, x, [true, true], true).safe {
+                        if cert.segment(x, x).safe {
                             let at = if i == 0 { 0 } else { pts.len() - 1 };
                             pts[at] = *x;
                             pins[i] = true;
@@ -607,7 +607,10 @@ impl CoreGrid {
         });
         match out {
             None => Ok(None),
-            Some((flat, lb)) => Ok(Some((flat.into_pyarray(py).reshape([k, d])?, lb))),
+            Some((flat, lb)) => {
+                let k = flat.len() / d;
+                Ok(Some((flat.into_pyarray(py).reshape([k, d])?, lb)))
+            }
         }
     }
 

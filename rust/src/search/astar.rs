@@ -9,7 +9,10 @@ use crate::grid::Grid;
 use crate::los::line_of_sight;
 
 /// Checks that a start/goal point is safe and that it connects to the centre
-/// of its cell; returns that cell's id.
+/// of a cell it lies in; returns that cell's id. A point on a cell face (or
+/// edge, corner) lies in every cell whose closure holds it: the containing
+/// cell is tried first, then its neighbours across those planes (so a valid
+/// start on an obstacle's face is used, as the any-angle planners do).
 pub(crate) fn endpoint_node<const D: usize>(
     graph: &CellGraph<'_, D>,
     ws: &mut Workspace,
@@ -20,16 +23,27 @@ pub(crate) fn endpoint_node<const D: usize>(
     let delta = graph.delta;
     check_endpoint(g, name, u, delta)?;
     let world = g.to_world(u);
-    let c = g.cell_containing(u);
-    let k = g.index(c);
-    let centre = Grid::<D>::centre(c);
-    if !graph.node_ok(ws, k) || (centre != *u && !line_of_sight(g, u, &centre, delta)) {
-        return Err(Error::NoPath(format!(
-            "{name} {world:?} does not connect to the centre of its cell with the margin; \
-             cell-centre planners start and end at cell centres (use method=\"hevc\")"
-        )));
+    let base = g.cell_containing(u);
+    let on_plane: Vec<usize> = (0..D)
+        .filter(|&a| base[a] >= 1 && u[a] == base[a] as f64)
+        .collect();
+    for mask in 0..1usize << on_plane.len() {
+        let mut c = base;
+        for (bit, &a) in on_plane.iter().enumerate() {
+            if mask >> bit & 1 == 1 {
+                c[a] -= 1;
+            }
+        }
+        let k = g.index(c);
+        let centre = Grid::<D>::centre(c);
+        if graph.node_ok(ws, k) && (centre == *u || line_of_sight(g, u, &centre, delta)) {
+            return Ok(k);
+        }
     }
-    Ok(k)
+    Err(Error::NoPath(format!(
+        "{name} {world:?} does not connect to the centre of a cell it lies in with the \
+         margin; cell-centre planners start and end at cell centres (use method=\"hevc\")"
+    )))
 }
 
 /// Assembles `[start, centres…, goal]` from the parent chain ending at `goal_node`.

@@ -233,8 +233,8 @@ pub mod dubins {
     }
 
     /// Every feasible word from `s` to `t` with radius `r`, shortest first;
-    /// each verified by integrating it (end point within `1e-6` cells and
-    /// radians of `t`). Returns the paths and their count.
+    /// each verified by integrating it (end point within [`END_TOLERANCE`]
+    /// cells and radians of `t`). Returns the paths and their count.
     pub fn all(s: &Pose, t: &Pose, r: f64) -> ([DubinsPath; 6], usize) {
         let (d, a, b) = normalise(s, t, r);
         let mut out = [DubinsPath {
@@ -243,7 +243,6 @@ pub mod dubins {
             radius: r,
         }; 6];
         let mut n = 0;
-        let tol = 1e-6 * (1.0 + d);
         for (w, word) in WORDS.iter().enumerate() {
             if let Some(params) = word_params(w, d, a, b) {
                 let path = DubinsPath {
@@ -253,7 +252,7 @@ pub mod dubins {
                 };
                 let e = path.endpoint(s);
                 let err = ((e[0] - t[0]).hypot(e[1] - t[1])).max(wrap(e[2] - t[2]).abs());
-                if err <= tol * r.max(1.0) {
+                if err <= super::END_TOLERANCE {
                     out[n] = path;
                     n += 1;
                 }
@@ -631,6 +630,16 @@ fn validate(g: &Grid<2>, q: &HybridQuery, cfg: &HybridConfig) -> Result<()> {
             cfg.turning_radius * res
         )));
     }
+    let shape = g.shape();
+    let diag = (shape[0] as f64).hypot(shape[1] as f64);
+    if cfg.turning_radius > MAX_RADIUS_DIAGONALS * diag {
+        return Err(invalid(format!(
+            "turning_radius {} m exceeds {MAX_RADIUS_DIAGONALS} grid diagonals ({} m): \
+             such a car cannot turn within the map",
+            cfg.turning_radius * res,
+            MAX_RADIUS_DIAGONALS * diag * res
+        )));
+    }
     if !(cfg.step.is_finite() && cfg.step > 0.0) {
         return Err(invalid(format!(
             "step must be finite and > 0 metres, got {}",
@@ -702,7 +711,7 @@ fn analytic_candidates(
                 // verify by integration: the straight must end at the goal
                 let mut e = advance(p, side / r, arc);
                 e = advance(&e, 0.0, straight);
-                if (e[0] - goal[0]).hypot(e[1] - goal[1]) <= 1e-6 * (1.0 + rho) {
+                if (e[0] - goal[0]).hypot(e[1] - goal[1]) <= END_TOLERANCE {
                     out.push((arc + straight, segs));
                 }
             }
@@ -711,6 +720,16 @@ fn analytic_candidates(
     }
     out
 }
+
+/// How far (cells, radians) an analytic expansion integrated from its closed
+/// form may end from the goal pose; the last chord is then moved onto the goal
+/// exactly and certified as moved.
+pub const END_TOLERANCE: f64 = 1e-6;
+
+/// Largest turning radius accepted, in grid diagonals: a car that cannot turn
+/// within a thousand maps is not a planning problem, and the arcs' closed
+/// forms stay accurate to far below [`END_TOLERANCE`] up to it.
+pub const MAX_RADIUS_DIAGONALS: f64 = 1000.0;
 
 /// Distance to the goal (cells) per expansion between analytic-expansion tries
 /// (at most every 16th expansion away from the goal, every one near it).
@@ -828,13 +847,29 @@ pub fn hybrid_astar(g: &Grid<2>, q: &HybridQuery, cfg: &HybridConfig) -> Result<
                 if len > 2.0 * shortest + 1e-9 {
                     break; // long detours are left to the search
                 }
-                let ok = walk(&nd.pose, &segs, smax, step, |a, b, s, _| {
+                // The chords, the last one ending exactly at the goal: moved by
+                // at most END_TOLERANCE, it is certified with that added to
+                // its sagitta (the arc it replaces stays within both).
+                let mut pieces: Vec<(Pose, Pose, f64)> = Vec::new();
+                walk(&nd.pose, &segs, smax, step, |a, b, s, _| {
+                    pieces.push((*a, *b, s));
+                    true
+                });
+                if let Some(last) = pieces.last_mut() {
+                    let moved = (last.1[0] - q.goal[0]).hypot(last.1[1] - q.goal[1]);
+                    last.1[0] = q.goal[0];
+                    last.1[1] = q.goal[1];
+                    if last.2 > 0.0 {
+                        last.2 += moved; // a straight piece is its own chord
+                    }
+                }
+                let ok = pieces.iter().all(|(a, b, s)| {
                     stats.los_checks += 1;
-                    chord_certified(g, &[a[0], a[1]], &[b[0], b[1]], delta, s)
+                    chord_certified(g, &xy(a), &xy(b), delta, *s)
                 });
                 if ok {
                     stats.runtime_s = budget.elapsed();
-                    return Ok(assemble(&nodes, id, &segs, cfg, nd.g + len, stats));
+                    return Ok(assemble(&nodes, id, &segs, cfg, nd.g + len, stats, &q.goal));
                 }
             }
         }
@@ -924,6 +959,7 @@ fn assemble(
     cfg: &HybridConfig,
     cost: f64,
     stats: Stats,
+    goal: &[f64; 2],
 ) -> HybridPlan {
     let mut chain = vec![last];
     while chain.last() != Some(&0) {
@@ -948,8 +984,11 @@ fn assemble(
     let tail = nodes[last as usize].pose;
     walk(&tail, segs, cfg.max_sagitta, cfg.step, &mut push);
     length += segs.iter().map(|s| s.1).sum::<f64>();
-    // The last pose is the certified chord end point, within 1e-6 cells of the
-    // goal (the candidates are verified by integration); it is not moved.
+    // The last pose is the goal exactly (its chord was certified as moved).
+    if let Some(p) = poses.last_mut() {
+        p[0] = goal[0];
+        p[1] = goal[1];
+    }
     for p in poses.iter_mut() {
         p[2] = wrap(p[2]);
     }

@@ -131,9 +131,9 @@ pub fn check_endpoint<const D: usize>(
         let d = point_clearance(g, u, delta).0;
         if d < delta {
             return Err(invalid(format!(
-                "{name} {world:?} is blocked: its clearance {:.6} m is below the margin {:.6} m",
-                d * g.resolution(),
-                delta * g.resolution()
+                "{name} {world:?} is blocked: its clearance {} m is below the margin {} m",
+                metres(d * g.resolution()),
+                metres(delta * g.resolution())
             )));
         }
     } else if !point_valid_zero(g, u) {
@@ -142,6 +142,16 @@ pub fn check_endpoint<const D: usize>(
         )));
     }
     Ok(())
+}
+
+/// A length for a message: every digit that tells it from its neighbours,
+/// in scientific notation when very small or large.
+fn metres(x: f64) -> String {
+    if x == 0.0 || (1e-4..1e15).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
 }
 
 /// Per-node search record, kept together so one relaxation touches one
