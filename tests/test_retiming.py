@@ -278,7 +278,10 @@ def test_sample_matches_stored_samples(panda):
     qe, qde, _ = traj.sample(mid)
     qh, qdh, _ = plain.sample(mid)
     assert np.abs(qe - qh).max() < 1e-6
-    assert np.abs(qde - qdh).max() < 1e-3
+    # the Hermite velocity misses q̈'s jumps at TOPP-RA switching points inside a
+    # sample interval: by at most a quarter of the jump times the interval
+    dt = traj.t[1] - traj.t[0]
+    assert np.abs(qde - qdh).max() < 0.25 * dt * np.abs(np.diff(traj.qdd, axis=0)).max()
     # Outside the time span: at rest at the ends.
     qa, qda, qdda = traj.sample([-1.0, traj.duration + 1.0])
     np.testing.assert_allclose(qa, traj.q[[0, -1]], atol=1e-12)

@@ -326,8 +326,10 @@ fn step(x: f64, dir: i8) -> f64 {
     }
 }
 
-/// Most segment checks one [`certify_path`] call may spend moving waypoints.
-const NUDGE_BUDGET: usize = 4096;
+/// Most segment checks one [`certify_path`] call may spend moving waypoints
+/// (over all its rounds): successful moves take a handful; a passage no float
+/// can follow should be refused quickly, so that the caller replans.
+const NUDGE_BUDGET: usize = 1024;
 
 /// Certifies the float world polyline `path` at margin `delta` metres,
 /// moving unpinned waypoints by single ulps where rounding left a segment
@@ -352,8 +354,9 @@ pub fn certify_path<const D: usize>(
         let v = cert.segment(&path[0], &path[0]);
         return v.safe.then_some(v.lower);
     }
+    let mut budget = NUDGE_BUDGET;
     let mut wide = path.clone();
-    let mut failing = match attempt(&cert, &mut wide, pins) {
+    let mut failing = match attempt(&cert, &mut wide, pins, &mut budget) {
         Ok(lb) => {
             *path = wide;
             return Some(lb);
@@ -380,7 +383,10 @@ pub fn certify_path<const D: usize>(
                 }
             }
         }
-        match attempt(&cert, &mut wide, pins) {
+        if budget == 0 {
+            break;
+        }
+        match attempt(&cert, &mut wide, pins, &mut budget) {
             Ok(lb) => {
                 wide.dedup();
                 *path = wide;
@@ -402,6 +408,7 @@ fn attempt<const D: usize>(
     cert: &Certifier<'_, D>,
     path: &mut [[f64; D]],
     pins: [bool; 2],
+    budget: &mut usize,
 ) -> Result<f64, Vec<usize>> {
     let k = path.len();
     let pinned = |i: usize| (i == 0 && pins[0]) || (i == k - 1 && pins[1]);
@@ -420,7 +427,6 @@ fn attempt<const D: usize>(
             !pinned(i) && ((i > 0 && !verdicts[i - 1].safe) || (i + 1 < k && !verdicts[i].safe))
         })
         .collect();
-    let mut budget = NUDGE_BUDGET;
     let mut i = 0;
     while i < k {
         if !free[i] {
@@ -436,7 +442,7 @@ fn attempt<const D: usize>(
             path,
             original: &original,
             verdicts: &mut verdicts,
-            budget: &mut budget,
+            budget,
         };
         if !search.assign(i, j) {
             path.copy_from_slice(&original);
