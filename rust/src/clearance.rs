@@ -261,7 +261,27 @@ struct SegQuery<'a, const D: usize> {
 /// An occupied run as a closed box `[lo, hi]` in cell units (integer bounds).
 pub type RunBox<const D: usize> = ([f64; D], [f64; D]);
 
-impl<const D: usize> SegQuery<'_, D> {
+impl<'a, const D: usize> SegQuery<'a, D> {
+    fn new(
+        g: &'a Grid<D>,
+        p: &[f64; D],
+        q: &[f64; D],
+        best_sq: f64,
+        stop_sq: f64,
+        sink: Option<Vec<RunBox<D>>>,
+    ) -> Self {
+        Self {
+            g,
+            p: *p,
+            d: std::array::from_fn(|a| q[a] - p[a]),
+            best_sq,
+            stop_sq,
+            lo: [0.0; D],
+            hi: [0.0; D],
+            sink,
+        }
+    }
+
     fn done(&self) -> bool {
         self.best_sq < self.stop_sq
     }
@@ -352,20 +372,7 @@ pub fn segment_clearance_capped<const D: usize>(
     if best <= 0.0 || best < stop {
         return best.max(0.0);
     }
-    let mut d = [0.0; D];
-    for a in 0..D {
-        d[a] = q[a] - p[a];
-    }
-    let mut sq = SegQuery {
-        g,
-        p: *p,
-        d,
-        best_sq: best * best,
-        stop_sq: stop * stop,
-        lo: [0.0; D],
-        hi: [0.0; D],
-        sink: None,
-    };
+    let mut sq = SegQuery::new(g, p, q, best * best, stop * stop, None);
     sq.visit(0, 0, 0.0, 1.0);
     best = sq.best_sq.sqrt();
     best
@@ -379,20 +386,7 @@ pub fn segment_runs_within<const D: usize>(
     q: &[f64; D],
     r: f64,
 ) -> Vec<RunBox<D>> {
-    let mut d = [0.0; D];
-    for a in 0..D {
-        d[a] = q[a] - p[a];
-    }
-    let mut sq = SegQuery {
-        g,
-        p: *p,
-        d,
-        best_sq: r * r,
-        stop_sq: 0.0,
-        lo: [0.0; D],
-        hi: [0.0; D],
-        sink: Some(Vec::new()),
-    };
+    let mut sq = SegQuery::new(g, p, q, r * r, 0.0, Some(Vec::new()));
     sq.visit(0, 0, 0.0, 1.0);
     sq.sink.unwrap_or_default()
 }
