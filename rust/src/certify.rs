@@ -8,19 +8,23 @@
 //! Δ-safe, and [`certify_path`] moves waypoints by single ulps onto the safe
 //! side where rounding put them on the wrong one.
 //!
-//! A segment goes through up to four tests, cheapest first:
+//! A segment goes through up to three tests, cheapest first:
 //! 1. the exact clearance code (`clearance.rs`) in cell units with a
-//!    rounding bound of `ERR·(|u|max + δ + 1)` cells subtracted: this decides
-//!    every segment whose clearance is not within ~1e-13 relative of Δ (at
-//!    Δ = 0, every segment that does not touch O);
+//!    rounding bound of `ERR·(|u|max + δ + 1)` cells added or subtracted:
+//!    this decides every segment whose clearance is not within ~1e-13
+//!    relative of Δ (at Δ = 0: every segment that does not touch O, and every
+//!    one that runs deep through an occupied cell);
 //! 2. at Δ = 0, when both end points lie exactly on the half-cell lattice,
 //!    the cell-unit line of sight, which is exact there (`los.rs`);
-//! 3. rational predicates (`exact.rs`) against the obstacle runs found near
-//!    the segment. At Δ = 0 this is the *strict* test — the segment meets the
-//!    closed obstacles at most in a pinned end point — which implies
-//!    validity; a waypoint a planner put on a corner is moved off it;
-//! 4. at Δ = 0, for segments that cannot be moved (both ends pinned), the
-//!    full exact rule (`exact::segment_valid_zero`).
+//! 3. rational predicates (`exact.rs`): Δ > 0, the exact segment–box
+//!    distance to every occupied run within Δ plus the bound; Δ = 0, the
+//!    point-by-point rule on the parameter ranges where the segment comes
+//!    within the bound of an obstacle (elsewhere test 1 already decided).
+//!
+//! When rounding left a segment unsafe, [`certify_path`] tries the floats
+//! within one ulp per axis of its free waypoints (pointing away from the
+//! obstacles first), then a free copy of a pinned end and halved segments,
+//! within a budget of segment checks.
 //!
 //! The minimum clearance reported with a certified path is a lower bound of
 //! the exact one: the float value less the rounding bound, or Δ where the
