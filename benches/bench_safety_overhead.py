@@ -16,7 +16,8 @@ Workloads (as in the existing benchmarks):
   Δ = 0 and 1 cell, the core's search time (``hevc-otpa bench hevc``) and
   ``ho.plan`` end to end;
 * ``pipeline``: ``plan_trajectory`` on the demo task and 4 seeded variants
-  (``benches/bench_pipeline.py``), grids built once.
+  (``benches/bench_pipeline.py``'s tasks, the scene as the exact world),
+  grids built once.
 
 Run: ``python benches/bench_safety_overhead.py --baseline DIR [--rounds 5]``.
 """
@@ -79,13 +80,15 @@ def _worker() -> None:
         base = ho.Scene.load(SCENE).to_dict()
         rng = np.random.default_rng(0)
         tasks = [(base, np.array(DEMO_TARGET))] + [variant(base, rng, 0.03) for _ in range(4)]
-        grids = [scene_grid(ho.Scene.from_dict(sd), 0.02, reach_bounds(robot)) for sd, _ in tasks]
-        for grid, (_, target) in zip(grids, tasks, strict=True):  # warm-up: lattices, caches
+        scenes = [ho.Scene.from_dict(sd) for sd, _ in tasks]
+        worlds = [(sc, scene_grid(sc, 0.02, reach_bounds(robot))) for sc in scenes]
+        targets = [t for _, t in tasks]
+        for (sc, grid), target in zip(worlds, targets, strict=True):  # warm-up
             try:
-                ho.plan_trajectory(robot, None, robot.ready, target, 0.02, grid=grid, seed=1)
+                ho.plan_trajectory(robot, sc, robot.ready, target, 0.02, grid=grid, seed=1)
             except ho.PlanningError:
                 pass
-        return robot, grids, [t for _, t in tasks]
+        return robot, worlds, targets
 
     def run(name: str) -> dict[str, list[float]]:
         if name not in loads:
@@ -115,13 +118,11 @@ def _worker() -> None:
                         ho.plan(g, a, b, method="hevc", clearance=delta)
                         rec(f"HEVC Δ={delta:g} ho.plan", time.perf_counter() - t0)
         else:
-            robot, grids, targets = data
-            for k, (grid, target) in enumerate(zip(grids, targets, strict=True)):
+            robot, worlds, targets = data
+            for k, ((sc, grid), target) in enumerate(zip(worlds, targets, strict=True)):
                 t0 = time.perf_counter()
                 try:
-                    ho.plan_trajectory(
-                        robot, None, robot.ready, target, 0.02, grid=grid, seed=k + 1
-                    )
+                    ho.plan_trajectory(robot, sc, robot.ready, target, 0.02, grid=grid, seed=k + 1)
                     rec("plan_trajectory", time.perf_counter() - t0)
                 except ho.PlanningError:
                     rec("plan_trajectory", float("nan"))

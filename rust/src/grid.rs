@@ -74,7 +74,7 @@ impl<const D: usize> Grid<D> {
             let spacing = big.next_up() - big;
             if !upper.is_finite() || spacing > resolution * RESOLVABLE {
                 return Err(invalid(format!(
-                    "origin[{a}] = {} with resolution {resolution} m: float64 coordinates near \
+                    "origin[{a}] = {:e} with resolution {resolution:e} m: float64 coordinates near \
                      {big:e} m are {spacing:e} m apart, too coarse to resolve cells of \
                      {resolution} m (move the origin closer to the map or use larger cells)",
                     origin[a]
