@@ -202,5 +202,28 @@ def _result(grid, raw, s, g, clearance, turning_radius, step, heading_bins, reve
         },
     )
     # the certified positions (the given start and goal, ulp moves) in the poses
-    poses[:, :2] = res.path
+    if len(res.path) == len(poses):
+        poses[:, :2] = res.path
+    else:
+        _sync_poses(res, poses, dirs)
     return res
+
+
+def _sync_poses(res: PlanResult, poses: np.ndarray, dirs: np.ndarray) -> None:
+    """Poses and directions for a certified path with added waypoints (a copy
+    of a pinned end, a halved chord): an added point takes the heading and
+    the direction of the chord it lies on."""
+    path = res.path
+    tol = 1e-9 * (1.0 + float(np.max(np.abs(path))))
+    chord = np.empty(len(path))  # original pose index, x.5 inside chord x → x + 1
+    j = 0
+    for k, p in enumerate(path):
+        if j < len(poses) and np.all(np.abs(p - poses[j, :2]) <= tol):
+            chord[k] = j
+            j += 1
+        else:
+            chord[k] = j - 0.5
+    heading = poses[np.clip(np.floor(chord).astype(int), 0, len(poses) - 1), 2]
+    seg = np.clip(np.floor((chord[:-1] + chord[1:]) / 2).astype(int), 0, max(len(dirs) - 1, 0))
+    res.extra["poses"] = np.column_stack([path, heading])
+    res.extra["directions"] = np.asarray(dirs)[seg] if len(dirs) else np.asarray(dirs)
