@@ -258,3 +258,16 @@ def test_start_on_an_obstacle_face_is_accepted_by_every_planner(method):
         res = ho.plan(grid, start, [5.5, 4.5], method=method)
         assert res.path[0].tolist() == start
         assert check_result(ExactGrid(grid), res, 0.0, start, [5.5, 4.5], grid) == []
+
+
+def test_no_slipping_along_an_edge_between_cells_that_touch_there():
+    # 3D Δ = 0: (0,0,1) and (1,1,1) touch only along the edge x = y = 1; a
+    # segment along that edge slips between them (found in this review:
+    # the cell-unit line of sight accepted it)
+    occ = np.zeros((2, 2, 3), dtype=bool)
+    occ[0, 0, 1] = occ[1, 1, 1] = True
+    for s in (1.0, 0.1):
+        grid = ho.OccupancyGrid(occ, s)
+        assert not grid.line_of_sight([s, s, s], [s, s, 2 * s], 0.0)
+        res = ho.plan(grid, [0.5 * s, 0.5 * s, 0.5 * s], [1.5 * s, 1.5 * s, 2.5 * s], method="hevc")
+        assert path_violations(ExactGrid(grid), res.path, 0.0) == []

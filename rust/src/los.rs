@@ -161,9 +161,13 @@ pub fn los_zero<const D: usize>(g: &Grid<D>, p: &[f64; D], q: &[f64; D]) -> bool
         }
         l
     };
+    // A piece running along a grid edge (3D: two constant planes) is valid
+    // only where the free cells around the edge are face-connected: between
+    // two occupied cells that touch along the edge it would slip through.
+    let along_edge = cplanes.count_ones() >= 2;
     let free0 = cube_free(g, &piece_low(&low, &cur), cplanes);
     let mut state = free0; // bit set over masks with bits only on cplanes
-    if state == 0 {
+    if state == 0 || (along_edge && !cube_valid(g, &piece_low(&low, &cur), cplanes)) {
         return false;
     }
     loop {
@@ -235,7 +239,7 @@ pub fn los_zero<const D: usize>(g: &Grid<D>, p: &[f64; D], q: &[f64; D]) -> bool
             // The next piece must be free where we can reach it.
             let piece_free = cube_free(g, &piece_low(&low, &cur), cplanes);
             state = new_state & piece_free;
-            if state == 0 {
+            if state == 0 || (along_edge && !cube_valid(g, &piece_low(&low, &cur), cplanes)) {
                 return false;
             }
         }
@@ -297,6 +301,23 @@ mod tests {
         let g = grid(&[".@.", "...", "..."]);
         assert!(los_zero(&g, &[0.5, 1.5], &[2.5, 1.5]));
         assert!(!los_zero(&g, &[0.5, 0.5], &[2.5, 0.5]));
+    }
+
+    #[test]
+    fn along_an_edge_between_cells_touching_there_is_invalid() {
+        // 3D: (0,0,1) and (1,1,1) touch along the edge x = y = 1 of layer 1.
+        let mut occ = vec![false; 2 * 2 * 3];
+        for c in [[0usize, 0, 1], [1, 1, 1]] {
+            occ[c[0] * 6 + c[1] * 3 + c[2]] = true;
+        }
+        let g = Grid::<3>::new(occ, [2, 2, 3], 1.0, [0.0; 3]).unwrap();
+        assert!(point_valid_zero(&g, &[1.0, 1.0, 1.0]));
+        assert!(point_valid_zero(&g, &[1.0, 1.0, 2.0]));
+        assert!(!point_valid_zero(&g, &[1.0, 1.0, 1.5]));
+        assert!(!los_zero(&g, &[1.0, 1.0, 1.0], &[1.0, 1.0, 2.0]));
+        assert!(!los_zero(&g, &[1.0, 1.0, 0.5], &[1.0, 1.0, 2.5]));
+        // along the free edge x = 1, y = 0 (the grid side) it is a touch
+        assert!(los_zero(&g, &[1.0, 0.0, 0.5], &[1.0, 0.0, 2.5]));
     }
 
     #[test]
