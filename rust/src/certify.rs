@@ -173,10 +173,10 @@ impl<'g, const D: usize> Certifier<'g, D> {
         if self.enters_deeply(a, b, 4.0 * err) {
             return verdict(false, 0.0);
         }
-        let (frame, _) = self.frame();
-        if let (Some(la), Some(lb)) = (lattice(frame, a), lattice(frame, b)) {
+        if let (Some(la), Some(lb)) = (self.lattice(a), self.lattice(b)) {
             return verdict(los_zero(g, &la, &lb), 0.0);
         }
+        let (frame, _) = self.frame();
         if degenerate {
             return verdict(exact::point_valid_zero(g, frame, a.exact(frame)), 0.0);
         }
@@ -297,20 +297,52 @@ impl<'g, const D: usize> Certifier<'g, D> {
     }
 }
 
-/// The exact cell-unit coordinates of an end, if they are all multiples of ½.
-fn lattice<const D: usize>(frame: &Frame<D>, e: &End<D>) -> Option<[f64; D]> {
-    let x = e.exact(frame);
-    let mut u = [0.0; D];
-    for a in 0..D {
-        let r = (e.cells[a] * 2.0).round() / 2.0;
-        // x == origin + (k2 / 2)·s  ⇔  2·x == plane(0) + plane(k2)
-        let k2 = (r * 2.0) as i64;
-        if Q::from_integer(2.into()) * &x[a] != frame.plane(a, 0) + frame.plane(a, k2) {
-            return None;
-        }
-        u[a] = r;
+/// `x − o == r·s` exactly, decided with error-free transformations: both
+/// sides as a float plus its exact rounding error (two-sum, two-product by
+/// FMA) are equal iff the reals are, since rounding is a function of the
+/// real. `None` where underflow or overflow could break the transformations.
+fn difference_is_product(x: f64, o: f64, r: f64, s: f64) -> Option<bool> {
+    let sum = x - o;
+    let hi = r * s;
+    let ok = |v: f64| v == 0.0 || (1e-290..1e290).contains(&v.abs());
+    if ![x, o, sum, hi, r, s].into_iter().all(ok) {
+        return None;
     }
-    Some(u)
+    let bb = sum - x;
+    let err_sum = (x - (sum - bb)) + (-o - bb);
+    let err_prod = r.mul_add(s, -hi);
+    Some(sum == hi && err_sum == err_prod)
+}
+
+impl<const D: usize> Certifier<'_, D> {
+    /// The exact cell-unit coordinates of an end, if they are all multiples
+    /// of ½ (snapped coordinates are, by definition).
+    fn lattice(&self, e: &End<D>) -> Option<[f64; D]> {
+        let (o, s) = (self.g.origin(), self.g.resolution());
+        let mut u = [0.0; D];
+        for a in 0..D {
+            let r = match e.snapped[a] {
+                Some(k2) => k2 as f64 / 2.0,
+                None => {
+                    let r = (e.cells[a] * 2.0).round() / 2.0;
+                    let exact =
+                        difference_is_product(e.world[a], o[a], r, s).unwrap_or_else(|| {
+                            // x == origin + (k2 / 2)·s  ⇔  2·x == plane(0) + plane(k2)
+                            let (frame, _) = self.frame();
+                            let k2 = (r * 2.0) as i64;
+                            Q::from_integer(2.into()) * exact::q(e.world[a])
+                                == frame.plane(a, 0) + frame.plane(a, k2)
+                        });
+                    if !exact {
+                        return None;
+                    }
+                    r
+                }
+            };
+            u[a] = r;
+        }
+        Some(u)
+    }
 }
 
 /// A run box (integer cell bounds) in exact world coordinates.
@@ -676,6 +708,30 @@ mod tests {
         // along the top face y = 0.2 of the blocked cell (1,1): snapped, valid
         assert!(line_of_sight_world(&g, &[0.0, 0.2], &[0.4, 0.2], 0.0));
         assert!(!line_of_sight_world(&g, &[0.0, 0.15], &[0.4, 0.15], 0.0));
+    }
+
+    #[test]
+    fn lattice_exactness_by_error_free_transforms() {
+        use crate::testutil::lcg;
+        let mut st = 5u64;
+        let mut exact_seen = 0;
+        for _ in 0..3000 {
+            let o = ((lcg(&mut st) - 0.5) * 2e3 * 64.0).round() / 64.0 * (1.0 + lcg(&mut st));
+            let s = [1.0, 0.5, 0.05, 0.1, 1.0 / 3.0, 2.5][(lcg(&mut st) * 6.0) as usize];
+            let r = (lcg(&mut st) * 400.0).floor() / 2.0;
+            let x = r.mul_add(s, o);
+            for xx in [x, x.next_up(), x.next_down()] {
+                let want = exact::q(xx) - exact::q(o) == exact::q(r) * exact::q(s);
+                exact_seen += want as usize;
+                assert_eq!(
+                    difference_is_product(xx, o, r, s),
+                    Some(want),
+                    "{xx} {o} {r} {s}"
+                );
+            }
+        }
+        assert!(exact_seen > 100);
+        assert_eq!(difference_is_product(1e-300, 0.0, 1.0, 1e-300), None);
     }
 
     #[test]
