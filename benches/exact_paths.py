@@ -74,12 +74,20 @@ def main() -> int:
     chunks = [(a.seed, k, min(per, a.paths - k * per)) for k in range((a.paths + per - 1) // per)]
     tot = {"paths": 0, "cases": 0, "violating": 0, "outcomes": Counter(), "examples": []}
     t0 = time.perf_counter()
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
     with ProcessPoolExecutor(a.jobs) as ex:
-        for r in tqdm(ex.map(_chunk, chunks), total=len(chunks), desc="paths", unit="500"):
+        bar = tqdm(ex.map(_chunk, chunks), total=len(chunks), desc="paths", unit="500")
+        for r in bar:
             for k in ("paths", "cases", "violating"):
                 tot[k] += r[k]
             tot["outcomes"].update(r["outcomes"])
             tot["examples"] += r["examples"]
+            bar.set_postfix(checked=tot["paths"], violating=tot["violating"])
+            # running totals on disk, so that an interrupted run still reports
+            (out / "exact_paths.json").write_text(
+                json.dumps({**tot, "outcomes": dict(tot["outcomes"])})
+            )
     tot["seconds"] = time.perf_counter() - t0
     print(
         f"{tot['paths']} paths checked exactly ({tot['cases']} cases), "
@@ -89,8 +97,6 @@ def main() -> int:
         print(f"  {k}: {v}")
     for e in tot["examples"]:
         print("  VIOLATION", e)
-    out = Path(a.out)
-    out.mkdir(parents=True, exist_ok=True)
     tot["outcomes"] = dict(tot["outcomes"])
     (out / "exact_paths.json").write_text(json.dumps(tot, indent=2))
     return 1 if tot["violating"] else 0
