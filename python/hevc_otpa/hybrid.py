@@ -30,8 +30,9 @@ import numbers
 
 import numpy as np
 
-from .errors import InvalidInputError
+from .errors import InvalidInputError, UnrepresentablePathError
 from .grid import OccupancyGrid, _point
+from .planning import MAX_EXPANSIONS, _with_margin
 from .result import PlanResult
 
 __all__ = ["DEFAULT_TURNING_RADIUS_CELLS", "hybrid_astar"]
@@ -150,25 +151,36 @@ def hybrid_astar(
         raise InvalidInputError(f"reverse must be a bool, got {reverse!r}")
     reverse_cost = _number(reverse_cost, "reverse_cost", at_least=1.0)
     if max_expansions is not None:
-        max_expansions = _count(max_expansions, "max_expansions", low=0)
+        max_expansions = min(_count(max_expansions, "max_expansions", low=0), MAX_EXPANSIONS)
     if timeout is not None:
         timeout = _number(timeout, "timeout", positive=True)
 
-    poses, dirs, expanded, generated, los, runtime, arc_length = grid._core.plan_hybrid(
-        [s[0], s[1], start_heading],
-        g,
-        goal_heading,
-        clearance,
-        turning_radius,
-        step,
-        heading_bins,
-        bool(reverse),
-        reverse_cost,
-        max_expansions,
-        timeout,
-    )
+    def run(margin: float) -> PlanResult:
+        raw = grid._core.plan_hybrid(
+            [s[0], s[1], start_heading],
+            g,
+            goal_heading,
+            margin,
+            turning_radius,
+            step,
+            heading_bins,
+            bool(reverse),
+            reverse_cost,
+            max_expansions,
+            timeout,
+        )
+        return _result(grid, raw, s, g, clearance, turning_radius, step, heading_bins, reverse)
+
+    try:
+        return run(clearance)
+    except UnrepresentablePathError:
+        return _with_margin(grid, run, clearance, "hybrid-astar")
+
+
+def _result(grid, raw, s, g, clearance, turning_radius, step, heading_bins, reverse) -> PlanResult:
+    poses, dirs, expanded, generated, los, runtime, arc_length = raw
     path = np.ascontiguousarray(poses[:, :2])
-    return PlanResult.from_path(
+    res = PlanResult.from_path(
         grid,
         path,
         method="hybrid-astar",
@@ -177,6 +189,8 @@ def hybrid_astar(
         runtime_s=runtime,
         nodes_generated=generated,
         los_checks=los,
+        start=s,
+        goal=g,
         extra={
             "poses": poses,
             "directions": dirs,
@@ -187,3 +201,29 @@ def hybrid_astar(
             "reverse": bool(reverse),
         },
     )
+    # the certified positions (the given start and goal, ulp moves) in the poses
+    if len(res.path) == len(poses):
+        poses[:, :2] = res.path
+    else:
+        _sync_poses(res, poses, dirs)
+    return res
+
+
+def _sync_poses(res: PlanResult, poses: np.ndarray, dirs: np.ndarray) -> None:
+    """Poses and directions for a certified path with added waypoints (a copy
+    of a pinned end, a halved chord): an added point takes the heading and
+    the direction of the chord it lies on."""
+    path = res.path
+    tol = 1e-9 * (1.0 + float(np.max(np.abs(path))))
+    chord = np.empty(len(path))  # original pose index, x.5 inside chord x → x + 1
+    j = 0
+    for k, p in enumerate(path):
+        if j < len(poses) and np.all(np.abs(p - poses[j, :2]) <= tol):
+            chord[k] = j
+            j += 1
+        else:
+            chord[k] = j - 0.5
+    heading = poses[np.clip(np.floor(chord).astype(int), 0, len(poses) - 1), 2]
+    seg = np.clip(np.floor((chord[:-1] + chord[1:]) / 2).astype(int), 0, max(len(dirs) - 1, 0))
+    res.extra["poses"] = np.column_stack([path, heading])
+    res.extra["directions"] = np.asarray(dirs)[seg] if len(dirs) else np.asarray(dirs)

@@ -73,8 +73,13 @@ def plan_rrt(
     if delta > 0:
 
         def valid(x: np.ndarray) -> bool:
-            p = x.tolist()
-            return core.segment_clearance(p, p) >= delta
+            # the planners' start/goal rule (ends within float rounding of the
+            # lattice count as on it), so OMPL accepts what plan() accepted
+            try:
+                core.check_endpoint(x.tolist(), delta, "state")
+            except ValueError:
+                return False
+            return True
 
     else:
 
@@ -114,6 +119,8 @@ def plan_rrt(
         runtime_s=runtime,
         nodes_generated=res.stats.get("valid_calls", 0),
         los_checks=res.stats.get("motion_calls", 0),
+        start=start,
+        goal=goal,
         extra={
             "raw_path": res.raw_path,
             "raw_length": metrics.path_length(res.raw_path),

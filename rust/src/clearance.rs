@@ -56,13 +56,18 @@ fn gap(x: f64, lo: f64, hi: f64) -> f64 {
     }
 }
 
-/// Exact `min(D(u), cap)` for a point in cell units, with the nearest point of
-/// O when it is closer than `cap` (otherwise `None`).
+/// Smallest cap the searches use: squares of smaller values would underflow
+/// (a cap of 1e-300 cells squared is 0, and every run would be pruned).
+const MIN_CAP: f64 = 1e-150;
+
+/// Exact `min(D(u), max(cap, 1e-150))` for a point in cell units, with the
+/// nearest point of O when it is closer than that cap (otherwise `None`).
 pub fn point_clearance<const D: usize>(
     g: &Grid<D>,
     u: &[f64; D],
     cap: f64,
 ) -> (f64, Option<[f64; D]>) {
+    let cap = cap.max(MIN_CAP);
     let (d_out, near_out) = outside_distance(g, u);
     let mut best_sq = cap * cap;
     let mut near = None;
@@ -248,9 +253,35 @@ struct SegQuery<'a, const D: usize> {
     stop_sq: f64,
     lo: [f64; D],
     hi: [f64; D],
+    /// Collect mode: every run box within `sqrt(best_sq)` (kept fixed) is
+    /// pushed here instead of lowering `best_sq`.
+    sink: Option<Vec<RunBox<D>>>,
 }
 
-impl<const D: usize> SegQuery<'_, D> {
+/// An occupied run as a closed box `[lo, hi]` in cell units (integer bounds).
+pub type RunBox<const D: usize> = ([f64; D], [f64; D]);
+
+impl<'a, const D: usize> SegQuery<'a, D> {
+    fn new(
+        g: &'a Grid<D>,
+        p: &[f64; D],
+        q: &[f64; D],
+        best_sq: f64,
+        stop_sq: f64,
+        sink: Option<Vec<RunBox<D>>>,
+    ) -> Self {
+        Self {
+            g,
+            p: *p,
+            d: std::array::from_fn(|a| q[a] - p[a]),
+            best_sq,
+            stop_sq,
+            lo: [0.0; D],
+            hi: [0.0; D],
+            sink,
+        }
+    }
+
     fn done(&self) -> bool {
         self.best_sq < self.stop_sq
     }
@@ -274,7 +305,11 @@ impl<const D: usize> SegQuery<'_, D> {
                 self.lo[a] = runs[k][0] as f64;
                 self.hi[a] = runs[k][1] as f64;
                 let (e, _) = segment_box_sq(&self.p, &self.d, &self.lo, &self.hi, 0.0, 1.0);
-                if e < self.best_sq {
+                if let Some(sink) = self.sink.as_mut() {
+                    if e <= self.best_sq {
+                        sink.push((self.lo, self.hi));
+                    }
+                } else if e < self.best_sq {
                     self.best_sq = e;
                     if self.done() {
                         return;
@@ -318,8 +353,8 @@ impl<const D: usize> SegQuery<'_, D> {
     }
 }
 
-/// Exact `min(min_t D(p + t(q - p)), cap)` over the segment `p → q`, cell
-/// units. With `stop_below = Some(s)` the search returns early (with some
+/// Exact `min(min_t D(p + t(q - p)), max(cap, 1e-150))` over the segment
+/// `p → q`, cell units. With `stop_below = Some(s)` the search returns early (with some
 /// value `< s`) as soon as it proves the minimum is below `s`.
 pub fn segment_clearance_capped<const D: usize>(
     g: &Grid<D>,
@@ -332,27 +367,28 @@ pub fn segment_clearance_capped<const D: usize>(
     let (oq, _) = outside_distance(g, q);
     // D to the outside is concave along a segment inside the box: its minimum
     // is at an endpoint.
-    let mut best = cap.min(op).min(oq);
+    let mut best = cap.max(MIN_CAP).min(op).min(oq);
     let stop = stop_below.unwrap_or(0.0);
     if best <= 0.0 || best < stop {
         return best.max(0.0);
     }
-    let mut d = [0.0; D];
-    for a in 0..D {
-        d[a] = q[a] - p[a];
-    }
-    let mut sq = SegQuery {
-        g,
-        p: *p,
-        d,
-        best_sq: best * best,
-        stop_sq: stop * stop,
-        lo: [0.0; D],
-        hi: [0.0; D],
-    };
+    let mut sq = SegQuery::new(g, p, q, best * best, stop * stop, None);
     sq.visit(0, 0, 0.0, 1.0);
     best = sq.best_sq.sqrt();
     best
+}
+
+/// Every occupied run box whose (floating-point) distance to the segment
+/// `p → q` is at most `r`, cell units. The grid's outside is not included.
+pub fn segment_runs_within<const D: usize>(
+    g: &Grid<D>,
+    p: &[f64; D],
+    q: &[f64; D],
+    r: f64,
+) -> Vec<RunBox<D>> {
+    let mut sq = SegQuery::new(g, p, q, r * r, 0.0, Some(Vec::new()));
+    sq.visit(0, 0, 0.0, 1.0);
+    sq.sink.unwrap_or_default()
 }
 
 /// Exact minimum of D along the segment `p → q` (cell units).
