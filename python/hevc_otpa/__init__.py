@@ -50,6 +50,8 @@ _LAZY = {
     "plan_trajectory": ("pipeline", "plan_trajectory"),
     "sim": ("sim", None),
     "reproduce": ("reproduction", "reproduce"),
+    "bench": ("bench", None),
+    "motionbenchmaker": ("motionbenchmaker", None),
 }
 
 __all__ = [

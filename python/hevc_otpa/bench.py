@@ -27,13 +27,14 @@ import statistics
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from . import maps
 from .grid import OccupancyGrid, edt
 
-__all__ = ["SUITES", "main"]
+__all__ = ["SUITES", "main", "mbm_report", "mbm_summary", "motionbenchmaker"]
 
 
 def _median_time(fn: Callable[[], object], runs: int) -> tuple[float, object]:
@@ -430,12 +431,276 @@ def bench_hevc(quick: bool, out: Path) -> str:
     )
 
 
+# --------------------------------------------------------------------- mbm
+#: Per-problem stage keys reported by :func:`motionbenchmaker` (seconds).
+MBM_STAGES = ("path", "smoothing", "retiming", "certification", "total")
+
+
+def _ours(planner: str, timeout: float) -> Callable[..., dict]:
+    """``plan_trajectory`` with the given joint planner, as a benchmark method."""
+
+    def run(robot, scene, q0, qg, *, clearance: float, seed: int) -> dict:
+        from .pipeline import plan_trajectory
+
+        t0 = time.perf_counter()
+        try:
+            tr = plan_trajectory(
+                robot, scene, q0, qg, clearance, seed=seed, planner=planner,
+                joint_space_time_limit=timeout,
+            )  # fmt: skip
+        except Exception as e:  # noqa: BLE001 — a failure is a result here
+            return {
+                "ok": False,
+                "error": f"{type(e).__name__}: {e}",
+                "stages": {"total": time.perf_counter() - t0},
+            }
+        st = dict(tr.stages)
+        st["path"] = st.get("search", 0.0) + st.get("ik", 0.0)
+        return {
+            "ok": True, "stages": st, "Q": np.asarray(tr.joint_path), "t": tr.t, "q": tr.q,
+            "qd": tr.qd, "qdd": tr.qdd, "duration": float(tr.duration),
+            "certified": float(tr.metrics["certified_clearance"]),
+        }  # fmt: skip
+
+    return run
+
+
+def _evaluate(robot, scene, q0, qg, rec: dict, clearance: float) -> dict:
+    """The checks every method's trajectory gets, whoever produced it: ends at
+    rest on the requested states, limits at the samples, and the exact
+    clearance on the robot's meshes at 100 Hz."""
+    from .retiming import resolve_limits
+
+    out = {"ok": rec["ok"], "error": rec.get("error", "")}
+    out.update({f"{k}_s": float(rec["stages"].get(k, np.nan)) for k in MBM_STAGES})
+    if not rec["ok"]:
+        return out
+    t, q, qd, qdd = (np.asarray(rec[k]) for k in ("t", "q", "qd", "qdd"))
+    Q = np.asarray(rec["Q"])
+    lim = resolve_limits(robot, torque=False)
+    stride = max(1, round(0.01 / max(float(t[1] - t[0]), 1e-12)))
+    Q100 = np.vstack([q[::stride], q[-1:]])
+    world_d = robot.clearance_many(Q100, scene)
+    safe = robot.is_safe_many(Q100, scene, clearance)
+    out.update(
+        duration_s=float(rec["duration"]),
+        joint_length_rad=float(np.linalg.norm(np.diff(Q, axis=0), axis=1).sum()),
+        waypoints=len(Q),
+        min_clearance_m=float(world_d.min()),
+        safe_at_100hz=bool(safe.all()),
+        end_error_rad=float(max(np.abs(q[0] - q0).max(), np.abs(q[-1] - qg).max())),
+        end_speed=float(max(np.abs(qd[0]).max(), np.abs(qd[-1]).max())),
+        velocity_ratio=float((np.abs(qd).max(axis=0) / lim.velocity).max()),
+        acceleration_ratio=float((np.abs(qdd).max(axis=0) / lim.acceleration).max()),
+    )
+    return out
+
+
+def motionbenchmaker(
+    scenarios: Any = None,
+    per_scenario: int | None = None,
+    *,
+    clearance: float = 0.0,
+    seed: int = 1,
+    methods: Any = ("ours", "ompl"),
+    extra_methods: dict[str, Callable[..., dict]] | None = None,
+    timeout: float = 5.0,
+    progress: bool = True,
+) -> list[dict]:
+    """Plan the bundled MotionBenchMaker problems with each method, same process.
+
+    Parameters
+    ----------
+    scenarios : sequence of str, optional
+        Default: every bundled scenario (:data:`hevc_otpa.motionbenchmaker.SCENARIOS`).
+    per_scenario : int, optional
+        The first this many problems of each (default: all 100).
+    clearance : float
+        Δ (m) for the methods that take one.
+    methods : sequence of {"ours", "ompl"}
+        ``"ours"``: ``plan_trajectory`` (Rust RRT-Connect, smoothing, retiming,
+        certification); ``"ompl"``: the same pipeline with OMPL's RRT-Connect
+        and simplifier on the same certified checker.
+    extra_methods : dict name -> callable, optional
+        ``fn(robot, scene, q0, qg, clearance=, seed=) -> dict`` with ``ok``,
+        ``stages`` (s; ``path`` and ``total`` at least), and when ``ok``:
+        ``Q`` (waypoints), ``t``, ``q``, ``qd``, ``qdd`` (samples), ``duration``.
+    timeout : float
+        Joint-space planning budget per problem, s.
+
+    Returns
+    -------
+    list of dict
+        One row per (problem, method): ``scenario``, ``index``, ``method``,
+        ``ok``, ``error``, ``<stage>_s``, and for solved problems
+        ``duration_s``, ``joint_length_rad``, ``min_clearance_m`` (exact, robot
+        meshes, 100 Hz samples), ``safe_at_100hz``, ``end_error_rad``,
+        ``end_speed``, ``velocity_ratio``, ``acceleration_ratio``.
+    """
+    from . import motionbenchmaker as mbm
+
+    names = list(mbm.SCENARIOS if scenarios is None else scenarios)
+    table = {"ours": _ours("rrt-connect", timeout), "ompl": _ours("ompl-rrt-connect", timeout)}
+    unknown = set(methods) - set(table)
+    if unknown:
+        raise ValueError(f"unknown methods {sorted(unknown)}; built in: {sorted(table)}")
+    run = {m: table[m] for m in methods}
+    run.update(extra_methods or {})
+    robot = mbm.robot()
+    jobs = [
+        (sc, i)
+        for sc in names
+        for i in mbm._index(sc)[: per_scenario if per_scenario is not None else None]
+    ]
+    rows: list[dict] = []
+    bar = _progress(jobs, "MotionBenchMaker", total=len(jobs)) if progress else jobs
+    for sc, i in bar:
+        p = mbm.problem(sc, i)
+        q0, qg = p.request.start_q(robot), p.request.goal_q(robot)
+        for name, fn in run.items():
+            rec = fn(robot, p.scene, q0, qg, clearance=clearance, seed=seed)
+            row = {"scenario": sc, "index": i, "method": name}
+            row.update(_evaluate(robot, p.scene, q0, qg, rec, clearance))
+            rows.append(row)
+    return rows
+
+
+def _q(x: list[float], p: float) -> float:
+    return float(np.percentile(x, p)) if x else float("nan")
+
+
+def mbm_summary(rows: list[dict], reference: str = "ours") -> tuple[list[dict], list[dict]]:
+    """Per (scenario, method) summary rows, and per-method speed-up rows
+    (baseline time / ``reference`` time per problem both solved)."""
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    scen = list(dict.fromkeys(r["scenario"] for r in rows)) + ["all"]
+    summary = []
+    for sc in scen:
+        for m in methods:
+            rs = [r for r in rows if r["method"] == m and (sc == "all" or r["scenario"] == sc)]
+            ok = [r for r in rs if r["ok"]]
+            summary.append({
+                "scenario": sc, "method": m, "problems": len(rs),
+                "solved": f"{len(ok)}/{len(rs)}",
+                "safe": sum(r["safe_at_100hz"] for r in ok),
+                "path_ms": 1e3 * _q([r["path_s"] for r in ok], 50),
+                "path_p95_ms": 1e3 * _q([r["path_s"] for r in ok], 95),
+                "smooth_ms": 1e3 * _q([r["smoothing_s"] for r in ok], 50),
+                "retime_ms": 1e3 * _q([r["retiming_s"] for r in ok], 50),
+                "total_ms": 1e3 * _q([r["total_s"] for r in ok], 50),
+                "total_p95_ms": 1e3 * _q([r["total_s"] for r in ok], 95),
+                "duration_s": _q([r["duration_s"] for r in ok], 50),
+                "length_rad": _q([r["joint_length_rad"] for r in ok], 50),
+                "min_clear_mm": 1e3 * min((r["min_clearance_m"] for r in ok), default=np.nan),
+            })  # fmt: skip
+    ratios = []
+    by = {(r["scenario"], r["index"], r["method"]): r for r in rows}
+    for m in methods:
+        if m == reference:
+            continue
+        pairs = [
+            (by[k[:2] + (m,)], r)
+            for k, r in by.items()
+            if k[2] == reference and r["ok"] and by.get(k[:2] + (m,), {}).get("ok")
+        ]
+        if not pairs:
+            continue
+        rp = [b["path_s"] / a["path_s"] for b, a in pairs]
+        rt = [b["total_s"] / a["total_s"] for b, a in pairs]
+        rd = [a["duration_s"] / b["duration_s"] for b, a in pairs]
+        ratios.append({
+            "baseline": m, "both_solved": len(pairs),
+            "path_speedup_median": _q(rp, 50), "path_speedup_p5": _q(rp, 5),
+            "total_speedup_median": _q(rt, 50), "total_speedup_p5": _q(rt, 5),
+            "duration_ours_over_baseline_median": _q(rd, 50),
+        })  # fmt: skip
+    return summary, ratios
+
+
+def mbm_plots(rows: list[dict], out: Path, stem: str = "mbm") -> list[Path]:
+    """Success and median total time per scenario, and the distribution of
+    total times (CDF), one line per method."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    summary, _ = mbm_summary(rows)
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    scen = list(dict.fromkeys(r["scenario"] for r in rows))
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    x = np.arange(len(scen))
+    w = 0.8 / len(methods)
+    for k, m in enumerate(methods):
+        s = [next(r for r in summary if r["scenario"] == sc and r["method"] == m) for sc in scen]
+        frac = [int(r["solved"].split("/")[0]) / max(1, r["problems"]) for r in s]
+        off = (k - (len(methods) - 1) / 2) * w
+        axes[0].bar(x + off, [100 * f for f in frac], w, label=m)
+        axes[1].bar(x + off, [r["total_ms"] for r in s], w, label=m)
+        tt = np.sort([1e3 * r["total_s"] for r in rows if r["method"] == m and r["ok"]])
+        if tt.size:
+            axes[2].plot(tt, np.arange(1, tt.size + 1) / tt.size, label=m)
+    for ax, title, yl in (
+        (axes[0], "solved (certified, Δ kept at 100 Hz)", "%"),
+        (axes[1], "median whole-trajectory time", "ms"),
+    ):
+        ax.set_xticks(x, scen, fontsize=8)
+        ax.set_title(title)
+        ax.set_ylabel(yl)
+        ax.grid(axis="y", alpha=0.3)
+    axes[1].set_yscale("log")
+    axes[2].set_xscale("log")
+    axes[2].set_xlabel("whole-trajectory time (ms)")
+    axes[2].set_ylabel("fraction of solved problems")
+    axes[2].set_title("time distribution")
+    axes[2].grid(alpha=0.3)
+    axes[0].legend()
+    fig.tight_layout()
+    path = out / f"{stem}.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return [path]
+
+
+def mbm_report(rows: list[dict], out: Path, stem: str = "mbm") -> str:
+    """Markdown tables (written with the rows as JSON and the plot)."""
+    summary, ratios = mbm_summary(rows)
+    cols = [
+        "scenario", "method", "solved", "safe", "path_ms", "path_p95_ms", "smooth_ms",
+        "retime_ms", "total_ms", "total_p95_ms", "duration_s", "length_rad", "min_clear_mm",
+    ]  # fmt: skip
+    text = _table(summary, cols)
+    if ratios:
+        text += "\n\n" + _table(ratios, list(ratios[0]))
+    fails = [r for r in rows if not r["ok"]]
+    if fails:
+        text += "\n\nFailures:\n" + "\n".join(
+            f"- {r['method']} {r['scenario']}/{r['index']:04d}: {r['error'][:160]}" for r in fails
+        )
+    text += (
+        "\n\nTimes are medians over the solved problems (ms); `safe` counts solved "
+        "trajectories whose 100 Hz samples keep Δ on the meshes (exact core); speed-ups "
+        "are per-problem ratios baseline / ours on problems both solved (median and "
+        "5th percentile); duration ratio ours / baseline."
+    )
+    _save(out, stem, rows)
+    mbm_plots(rows, out, stem)
+    return text
+
+
+def bench_mbm(quick: bool, out: Path) -> str:
+    """MotionBenchMaker: ``plan_trajectory`` vs OMPL RRT-Connect on the same checker."""
+    rows = motionbenchmaker(per_scenario=3 if quick else None, timeout=2.0 if quick else 5.0)
+    return mbm_report(rows, out)
+
+
 SUITES: dict[str, Callable[..., str]] = {
     "hevc": bench_hevc,
     "edt": bench_edt,
     "search": bench_search,
     "plan-many": bench_plan_many,
     "street": bench_street,
+    "mbm": bench_mbm,
 }
 
 
