@@ -175,11 +175,15 @@ struct Segment<'a> {
 }
 
 /// Certified radii at parameter `t` into `out` (links, then self pairs);
-/// `Err` is the failure at that sample.
+/// `Err` is the failure at that sample. Items with `covered[k]` are already
+/// certified on the whole interval being split (its two end samples' radii
+/// cover it), hence on every sub-interval: they are not measured and get an
+/// infinite radius, which only ever pairs with samples inside that interval.
 fn evaluate(
     seg: &Segment<'_>,
     t: f64,
     reach: f64,
+    covered: &[bool],
     s: &mut Scratch,
     q: &mut [f64],
     out: &mut [f64],
@@ -200,6 +204,10 @@ fn evaluate(
     let r = &env.robot;
     let kin = &r.kin;
     for (l, link) in r.links.iter().enumerate() {
+        if covered[l] {
+            out[l] = f64::INFINITY;
+            continue;
+        }
         // local rate A at this sample: the distance from each axis to the
         // farthest corner of the link's box (distance to a line is convex,
         // so the box's farthest point is a corner)
@@ -256,6 +264,10 @@ fn evaluate(
     }
     let nl = r.links.len();
     for k in 0..r.self_pairs.len() {
+        if covered[nl + k] {
+            out[nl + k] = f64::INFINITY;
+            continue;
+        }
         let d = env.pair_bound(k, s, m.self_ + rt.pair[k] * reach, m.self_);
         if d < m.self_ {
             let (a, b) = r.self_pairs[k];
@@ -325,15 +337,26 @@ pub fn certify_segment(
     let mut arena: Vec<f64> = Vec::with_capacity(n_items * 16);
     let mut ts: Vec<f64> = Vec::with_capacity(16);
     let mut evals = 0usize;
+    let mut covered = vec![false; n_items];
     let mut eval_at = |t: f64,
                        reach: f64,
+                       covered: &[bool],
                        arena: &mut Vec<f64>,
                        ts: &mut Vec<f64>|
      -> std::result::Result<usize, Failure> {
         let k = ts.len();
         ts.push(t);
         arena.resize((k + 1) * n_items, 0.0);
-        evaluate(&seg, t, reach, s, &mut q, &mut arena[k * n_items..]).map(|_| k)
+        evaluate(
+            &seg,
+            t,
+            reach,
+            covered,
+            s,
+            &mut q,
+            &mut arena[k * n_items..],
+        )
+        .map(|_| k)
     };
     let fail = |f: Failure, evaluations: usize, t: f64| {
         Ok(Certificate {
@@ -342,7 +365,7 @@ pub fn certify_segment(
             t,
         })
     };
-    let k0 = match eval_at(0.0, 1.0, &mut arena, &mut ts) {
+    let k0 = match eval_at(0.0, 1.0, &covered, &mut arena, &mut ts) {
         Ok(k) => k,
         Err(f) => return fail(f, 1, 0.0),
     };
@@ -354,7 +377,7 @@ pub fn certify_segment(
             t: 0.0,
         });
     }
-    let k1 = match eval_at(1.0, 1.0, &mut arena, &mut ts) {
+    let k1 = match eval_at(1.0, 1.0, &covered, &mut arena, &mut ts) {
         Ok(k) => k,
         Err(f) => return fail(f, 2, 1.0),
     };
@@ -367,14 +390,10 @@ pub fn certify_segment(
         let gap = t1 - t0;
         let r0 = &arena[i0 * n_items..(i0 + 1) * n_items];
         let r1 = &arena[i1 * n_items..(i1 + 1) * n_items];
-        let mut need = f64::INFINITY;
         let mut ok = true;
-        for (a, b) in r0.iter().zip(r1) {
-            let s_ = a + b;
-            if s_ < gap {
-                ok = false;
-                need = need.min(s_);
-            }
+        for (c, (a, b)) in covered.iter_mut().zip(r0.iter().zip(r1)) {
+            *c = a + b >= gap;
+            ok &= *c;
         }
         if ok {
             continue;
@@ -392,13 +411,12 @@ pub fn certify_segment(
             .filter(|(a, b)| *a + *b < gap)
             .map(|(a, _)| *a)
             .fold(f64::INFINITY, f64::min);
-        let _ = need;
         let tm = if left > 0.05 * gap && left < 0.95 * gap {
             t0 + left
         } else {
             0.5 * (t0 + t1)
         };
-        let km = match eval_at(tm, (tm - t0).max(t1 - tm), &mut arena, &mut ts) {
+        let km = match eval_at(tm, (tm - t0).max(t1 - tm), &covered, &mut arena, &mut ts) {
             Ok(k) => k,
             Err(f) => return fail(f, evals + 1, tm),
         };
