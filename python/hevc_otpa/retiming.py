@@ -40,19 +40,29 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import InvalidInputError, RetimingError
-from .trajectory import TimeScaling, Trajectory
+from .trajectory import (
+    SmoothedTimeScaling,
+    TimeScaling,
+    Trajectory,
+    path_knots,
+    path_third_derivative,
+)
 
 __all__ = [
     "DEFAULT_ACCELERATION_LIMITS",
+    "DEFAULT_JERK_LIMITS",
     "GENERIC_ACCELERATION_FACTOR",
     "PolylinePath",
     "RetimeLimits",
     "chord_length_path",
     "continuous_peaks",
     "default_acceleration_limit",
+    "default_jerk_limit",
     "limit_ratios",
+    "resolve_jerk_limit",
     "resolve_limits",
     "retime",
+    "smooth_peaks",
     "trapezoidal_timing",
 ]
 
@@ -62,6 +72,18 @@ __all__ = [
 DEFAULT_ACCELERATION_LIMITS: dict[str, tuple[float, ...]] = {
     "panda": (15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0),
     "panda_collision": (15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0),
+}
+
+#: Joint jerk limits (rad/s³) for known robots, by ``Robot.name``: the
+#: controller refuses motions above them. Panda: Franka Emika's datasheet
+#: ("Panda: Robot and interface specifications", joint-space jerk limits
+#: ``q⃛_max`` = 7500 rad/s³ on every joint). Robots without an entry (UR5,
+#: planar arms, custom URDFs) have no published jerk limit and are retimed
+#: without one unless ``retime(..., jerk_limit=...)`` sets it.
+DEFAULT_JERK_LIMITS: dict[str, tuple[float, ...]] = {
+    "panda": (7500.0,) * 7,
+    "panda_collision": (7500.0,) * 7,
+    "panda_mbm": (7500.0,) * 7,
 }
 
 #: Robots without datasheet values (UR5, planar arms, custom URDFs) get
@@ -147,6 +169,51 @@ def default_acceleration_limit(robot: Any) -> np.ndarray:
     if known is not None and len(known) == robot.nq:
         return np.array(known, dtype=np.float64)
     return GENERIC_ACCELERATION_FACTOR * np.asarray(robot.velocity_limit, dtype=np.float64)
+
+
+def default_jerk_limit(robot: Any) -> np.ndarray | None:
+    """Default joint jerk limits (rad/s³) of ``robot``, or None (no limit).
+
+    :data:`DEFAULT_JERK_LIMITS` for known robots (the Panda's datasheet:
+    7500 rad/s³ on every joint); None for every other robot.
+    """
+    known = DEFAULT_JERK_LIMITS.get(str(getattr(robot, "name", "")))
+    if known is not None and len(known) == robot.nq:
+        return np.array(known, dtype=np.float64)
+    return None
+
+
+def resolve_jerk_limit(robot: Any, jerk_limit: Any = "auto") -> np.ndarray | None:
+    """The (nq,) jerk limits (rad/s³) :func:`retime` enforces, or None (off).
+
+    ``"auto"`` (the default): :func:`default_jerk_limit`; ``None`` or
+    ``False``: off; ``True``: the robot's default (an error when it has
+    none); a positive scalar or (nq,) array-like: those limits.
+
+    Raises
+    ------
+    InvalidInputError
+        A limit that is not positive and finite, a wrong shape, or ``True``
+        for a robot without a default.
+    """
+    if isinstance(jerk_limit, str):
+        if jerk_limit != "auto":
+            raise InvalidInputError(
+                f"jerk_limit must be 'auto', None/False, True, a number or a "
+                f"({robot.nq},) array, got {jerk_limit!r}"
+            )
+        return default_jerk_limit(robot)
+    if jerk_limit is None or jerk_limit is False:
+        return None
+    if jerk_limit is True:
+        j = default_jerk_limit(robot)
+        if j is None:
+            raise InvalidInputError(
+                f"robot {getattr(robot, 'name', '?')!r} has no default jerk limit "
+                f"(DEFAULT_JERK_LIMITS); pass jerk_limit= in rad/s^3"
+            )
+        return j
+    return _per_joint(jerk_limit, robot.nq, "jerk_limit")
 
 
 def resolve_limits(
@@ -334,10 +401,7 @@ def limit_ratios(
 
 def _knots(path: Any) -> np.ndarray | None:
     """The s values between which ``path`` is one polynomial (spans, waypoints)."""
-    k = getattr(path, "breakpoints", None)
-    if k is None:
-        k = getattr(path, "ss_waypoints", None)
-    return None if k is None else np.asarray(k, dtype=np.float64).reshape(-1)
+    return path_knots(path)
 
 
 def _quadratic_peak(f: np.ndarray) -> np.ndarray:
@@ -369,6 +433,9 @@ def continuous_peaks(
     longer than one sample interval ``h`` (``sample_s`` are the samples' path
     parameters; ``q⃛ = dq̈/ds · ṡ``), within ~1e-4 relative of the true peak.
     """
+    if isinstance(scaling, SmoothedTimeScaling):  # a jerk-limited timing
+        pk = smooth_peaks(path, scaling, scaling.time_at(sample_s))
+        return None if pk is None else (pk[0], pk[1])
     knots = _knots(path)
     if knots is None:
         return None
@@ -400,6 +467,149 @@ def continuous_peaks(
     return vel.max(axis=0), _quadratic_peak(acc).max(axis=0)
 
 
+# Degree of q̇ (the highest of q̇, q̈, q⃛) in t on a piece of a SmoothedTimeScaling:
+# q'(s) is quadratic in s, s_f cubic in t, ṡ_f quadratic → 2·3 + 2 = 8.
+_PIECE_DEGREE = 8
+# Bernstein subintervals per piece: the bound exceeds the peak by O((h/m)²)
+# (at 1 kHz pieces, m = 1 is within ~1e-5 relative of the dense peak).
+_BERNSTEIN_SPLIT = 1
+_BERNSTEIN: dict[str, np.ndarray] = {}
+
+
+def _bernstein_matrix() -> tuple[np.ndarray, np.ndarray]:
+    """(nodes, M): Chebyshev nodes x_k on [-1, 1] and the matrix taking the
+    values of a degree-8 polynomial at them to its Bernstein coefficients on
+    :data:`_BERNSTEIN_SPLIT` equal subintervals of [-1, 1] (stacked)."""
+    if "M" not in _BERNSTEIN:
+        d = _PIECE_DEGREE
+        k = np.arange(d + 1)
+        x = np.cos((2 * k + 1) * np.pi / (2 * (d + 1)))
+        vinv = np.linalg.inv(np.vander(x, d + 1, increasing=True))  # values -> power coeffs
+        comb = np.array([[math.comb(i, n) for n in range(d + 1)] for i in range(d + 1)], float)
+        to_bern = np.array(
+            [[math.comb(r, n) / math.comb(d, n) if n <= r else 0.0 for n in range(d + 1)]
+             for r in range(d + 1)]
+        )  # fmt: skip
+        blocks = []
+        m = _BERNSTEIN_SPLIT
+        for j in range(m):
+            a, w = -1.0 + 2.0 * j / m, 2.0 / m
+            # power coefficients in y ∈ [0, 1] of p(a + w y): c'_n = Σ_i c_i C(i, n) a^(i-n) w^n
+            P = np.zeros((d + 1, d + 1))
+            for i in range(d + 1):
+                for n in range(i + 1):
+                    P[n, i] = comb[i, n] * a ** (i - n) * w**n
+            blocks.append(to_bern @ P @ vinv)
+        _BERNSTEIN["x"], _BERNSTEIN["M"] = x, np.vstack(blocks)
+    return _BERNSTEIN["x"], _BERNSTEIN["M"]
+
+
+def smooth_peaks(
+    path: Any, scaling: SmoothedTimeScaling, times: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """Per-joint upper bounds of ``|q̇|``, ``|q̈|``, ``|q⃛|`` over the whole
+    motion of a jerk-limited timing, between the samples too (rad/s, rad/s²,
+    rad/s³), or None for a path of unknown structure.
+
+    The motion is cut into pieces at the ``times`` (the samples), the
+    scaling's :attr:`~SmoothedTimeScaling.knots` and the times the path
+    parameter crosses a path knot. On a piece, ``s_f(t)`` is a cubic and
+    ``q(s)`` a cubic, so ``q̇``, ``q̈`` and ``q⃛ = q⁽³⁾ṡ³ + 3q''ṡs̈ + q's⃛`` are
+    polynomials in ``t`` of degree ≤ 8; each is interpolated exactly from its
+    values at 9 Chebyshev nodes and bounded by the largest absolute
+    Bernstein coefficient (the convex-hull property: never below the true
+    peak, up to rounding; above it by at most ~h²/8·|p''| for a piece of
+    length h — under 1e-4 relative at 1 kHz in the tests).
+    """
+    knots = path_knots(path)
+    if knots is None:
+        return None
+    D = scaling.duration
+    s0, s1 = (float(x) for x in path.path_interval)
+    inner = knots[(knots > s0) & (knots < s1)]
+    cuts = [scaling.knots, scaling.time_at(inner), [0.0, D]]
+    if times is not None:
+        cuts.append(np.asarray(times, dtype=np.float64).reshape(-1))
+    c = np.unique(np.clip(np.concatenate(cuts), 0.0, D))
+    c = c[np.concatenate(([True], np.diff(c) > 1e-12 * max(D, 1.0)))]
+    c[-1] = D
+    ta, tb = c[:-1], c[1:]
+    x, M = _bernstein_matrix()
+    tn = (0.5 * (ta + tb))[:, None] + (0.5 * (tb - ta))[:, None] * x[None, :]  # (n, 9)
+    n, k = tn.shape
+    s, sd, sdd, sddd = (a.reshape(-1) for a in scaling.derivatives(tn))
+    d1 = np.asarray(path(s, 1), dtype=np.float64).reshape(n * k, -1)
+    d2 = np.asarray(path(s, 2), dtype=np.float64).reshape(n * k, -1)
+    d3 = path_third_derivative(path, s)
+    vel = d1 * sd[:, None]
+    acc = d2 * (sd * sd)[:, None] + d1 * sdd[:, None]
+    jerk = d3 * (sd**3)[:, None] + 3.0 * d2 * (sd * sdd)[:, None] + d1 * sddd[:, None]
+    out = []
+    for v in (vel, acc, jerk):
+        nodes_first = v.reshape(n, k, -1).transpose(1, 0, 2).reshape(k, -1)
+        b = M @ nodes_first  # Bernstein coefficients, (splits·9, n·nq)
+        peak = np.maximum(b.max(axis=0), -b.min(axis=0))
+        out.append(peak.reshape(n, -1).max(axis=0))
+    return out[0], out[1], out[2]
+
+
+def _window_estimate(path: Any, base: TimeScaling, jerk: np.ndarray) -> float:
+    """First guess of the filter length (s): the largest jump of ``q' s̈``
+    of the constant-acceleration scaling (at rest: its first and last
+    accelerations) over the jerk limit."""
+    du = np.diff(np.concatenate(([0.0], base.accelerations, [0.0])))  # at each gridpoint
+    d1 = np.asarray(path(base.gridpoints, 1), dtype=np.float64).reshape(du.size, -1)
+    w = float(np.max(np.abs(d1 * du[:, None]) / jerk[None, :]))
+    # aim just below the limit: the estimate is usually the exact need
+    return max(w * _AIM, 1e-4)
+
+
+# Rounds of lengthening the filter window before the limits are tightened instead.
+_WINDOW_ROUNDS = 8
+# The peaks of a jerk-limited timing are bounded on pieces of (at most) this
+# many sample intervals (4 ms at 1 kHz: bounds within ~1e-4 of the peaks).
+_PIECE_SAMPLES = 4
+
+
+def _fit_window(
+    path: Any, base: TimeScaling, jerk: np.ndarray, tol: float, rate: float
+) -> tuple[SmoothedTimeScaling, np.ndarray, tuple | None]:
+    """The shortest filter (found by lengthening from :func:`_window_estimate`
+    by the measured jerk excess) whose :func:`smooth_peaks` jerk bound is
+    within ``jerk`` — or, when lengthening stops helping (the path's own
+    ``q⁽³⁾ṡ³ + 3q''ṡs̈`` terms dominate), the last one tried.
+
+    Returns the scaling, its 1/rate sample times and its peaks."""
+    w = _window_estimate(path, base, jerk)
+    prev = math.inf
+    for _ in range(_WINDOW_ROUNDS):
+        sc = SmoothedTimeScaling(base, w)
+        t = _sample_times(sc.duration, rate)
+        pk = smooth_peaks(path, sc, t[::_PIECE_SAMPLES])
+        if pk is not None:
+            jpk = pk[2]
+        else:  # unknown path structure: the samples decide
+            s, sd, sdd, s3 = sc.derivatives(t)
+            jpk = np.abs(_sample_jerk(path, s, sd, sdd, s3)).max(axis=0)
+        r = float(np.max(jpk / jerk))
+        if r <= 1.0 + tol or r > 0.95 * prev:
+            return sc, t, pk
+        prev = r
+        w *= r * _AIM
+    return sc, t, pk
+
+
+def _sample_jerk(
+    path: Any, s: np.ndarray, sd: np.ndarray, sdd: np.ndarray, sddd: np.ndarray
+) -> np.ndarray:
+    """``q⃛ = q⁽³⁾ṡ³ + 3q''ṡs̈ + q's⃛`` at path parameters ``s`` (rad/s³)."""
+    n = s.size
+    d1 = np.asarray(path(s, 1), dtype=np.float64).reshape(n, -1)
+    d2 = np.asarray(path(s, 2), dtype=np.float64).reshape(n, -1)
+    d3 = path_third_derivative(path, s)
+    return d3 * (sd**3)[:, None] + 3.0 * d2 * (sd * sdd)[:, None] + d1 * sddd[:, None]
+
+
 def _energy(t: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> float:
     """``∫ |τᵀ q̇| dt`` (J) by the trapezoid rule."""
     if t.size < 2:
@@ -415,7 +625,7 @@ def _sample_times(duration: float, rate: float) -> np.ndarray:
 
 def _ratio_metrics(ratios: dict[str, np.ndarray]) -> dict:
     m: dict[str, Any] = {}
-    for k in ("velocity", "acceleration", "torque"):
+    for k in ("velocity", "acceleration", "torque", "jerk"):
         if k in ratios:
             m[f"peak_{k}_ratio"] = ratios[k].tolist()
             m[f"peak_{k}_ratio_max"] = float(ratios[k].max())
@@ -593,6 +803,7 @@ def retime(
     max_tighten: int = 6,
     velocity_limit: Any = None,
     torque_limit: Any = None,
+    jerk_limit: Any = "auto",
 ) -> Trajectory:
     """Time-optimal, verified timing of a joint path (TOPP-RA + independent checks).
 
@@ -685,12 +896,15 @@ def retime(
     if limits.torque is not None:
         _gravity_check(model, gpath, gp, limits.torque, names)
 
+    jerk = resolve_jerk_limit(robot, jerk_limit)
     eff = {"velocity": limits.velocity.copy(), "acceleration": limits.acceleration.copy()}
     if limits.torque is not None:
         eff["torque"] = limits.torque.copy()
     nominal = {"velocity": limits.velocity, "acceleration": limits.acceleration}
     if limits.torque is not None:
         nominal["torque"] = limits.torque
+    if jerk is not None:
+        nominal["jerk"] = jerk
     history: list[dict] = []
     toppra_time = 0.0
     lower = np.asarray(robot.lower, dtype=np.float64)
@@ -733,16 +947,27 @@ def retime(
                 index=idx,
                 partial=history or None,
             )
-        scaling = TimeScaling(gp, sd)
-        T = scaling.duration
-        t = _sample_times(T, rate)
-        s, sdot, sddot = scaling.evaluate(t)
+        base = TimeScaling(gp, sd)
+        qddd = None
+        if jerk is None:
+            scaling = base
+            T = scaling.duration
+            t = _sample_times(T, rate)
+            s, sdot, sddot = scaling.evaluate(t)
+        else:
+            # the jerk-limited timing: TOPP-RA's profile through a box filter
+            scaling, t, jpeaks = _fit_window(gpath, base, jerk, tol, rate)
+            T = scaling.duration
+            s, sdot, sddot, s3 = scaling.derivatives(t)
         p = np.asarray(gpath(s, 0), dtype=np.float64).reshape(t.size, -1)
         dp = np.asarray(gpath(s, 1), dtype=np.float64).reshape(t.size, -1)
         ddp = np.asarray(gpath(s, 2), dtype=np.float64).reshape(t.size, -1)
         q = p
         qd = dp * sdot[:, None]
         qdd = ddp * (sdot * sdot)[:, None] + dp * sddot[:, None]
+        if jerk is not None:
+            d3 = path_third_derivative(gpath, s)
+            qddd = d3 * (sdot**3)[:, None] + 3.0 * ddp * (sdot * sddot)[:, None] + dp * s3[:, None]
         tau = _rnea_series(model, q, qd, qdd)
 
         finite = np.isfinite(q).all() and np.isfinite(qd).all() and np.isfinite(qdd).all()
@@ -763,7 +988,14 @@ def retime(
                 index=k,
             )
         ratios = limit_ratios(qd, qdd, tau if limits.torque is not None else None, limits)
-        peaks = continuous_peaks(gpath, scaling, s)
+        if jerk is None:
+            peaks = continuous_peaks(gpath, scaling, s)
+        else:
+            ratios["jerk"] = np.abs(qddd).max(axis=0) / jerk
+            jerk_samples = ratios["jerk"].copy()
+            peaks = None if jpeaks is None else (jpeaks[0], jpeaks[1])
+            if jpeaks is not None:
+                ratios["jerk"] = np.maximum(ratios["jerk"], jpeaks[2] / jerk)
         if peaks is not None:
             ratios["velocity"] = np.maximum(ratios["velocity"], peaks[0] / limits.velocity)
             ratios["acceleration"] = np.maximum(
@@ -775,6 +1007,7 @@ def retime(
                 "gridpoints": int(gp.size),
                 "duration": float(T),
                 **{f"{k}_ratio_max": float(r.max()) for k, r in ratios.items()},
+                **({} if jerk is None else {"jerk_window_s": scaling.window}),
             }
         )
         violated = {k: r for k, r in ratios.items() if r.max() > 1.0 + tol}
@@ -783,9 +1016,11 @@ def retime(
         if it == max_tighten:
             kind = max(violated, key=lambda k: violated[k].max())
             j = int(np.argmax(violated[kind]))
-            series = {"velocity": qd, "acceleration": qdd, "torque": tau}[kind]
+            series = {"velocity": qd, "acceleration": qdd, "torque": tau, "jerk": qddd}[kind]
             k = int(np.argmax(np.abs(series[:, j])))
-            unit = {"velocity": "rad/s", "acceleration": "rad/s^2", "torque": "N*m"}[kind]
+            unit = {"velocity": "rad/s", "acceleration": "rad/s^2", "torque": "N*m"}.get(
+                kind, "rad/s^3"
+            )
             raise RetimingError(
                 f"{kind} limit still exceeded after {max_tighten} tightening rounds: joint "
                 f"{names[j]!r} reaches {abs(series[k, j]):.4f} {unit} "
@@ -796,6 +1031,13 @@ def retime(
                 partial=history,
             )
         for kind, r in violated.items():
+            if kind == "jerk":
+                # Lengthening the filter did not help: the path's own terms
+                # (q⁽³⁾ṡ³ + 3q''ṡs̈) are too large. Slow the whole motion down.
+                rj = float(r.max()) * _AIM
+                eff["velocity"] = eff["velocity"] / rj ** (1.0 / 3.0)
+                eff["acceleration"] = eff["acceleration"] / math.sqrt(rj)
+                continue
             bad = r > 1.0 + tol
             # Tighten by the measured overshoot, aiming just below the nominal limit.
             eff[kind] = np.divide(eff[kind], r * _AIM, out=eff[kind].copy(), where=bad)
@@ -819,8 +1061,14 @@ def retime(
         "gridpoints": int(gp.size),
         "toppra_time_s": toppra_time,
     }
+    if jerk is not None:
+        metrics["jerk_window_s"] = scaling.window
+        metrics["duration_constant_acceleration"] = scaling.base.duration
+        metrics["peak_jerk_ratio_samples"] = jerk_samples.tolist()
+        metrics["peak_jerk_ratio_samples_max"] = float(jerk_samples.max())
     limits_d = {
         **limits.as_dict(),
+        "jerk": None if jerk is None else jerk.tolist(),
         "position": {"lower": lower.tolist(), "upper": upper.tolist()},
         "solver": {k: v.tolist() for k, v in eff.items()},
         "velocity_scale": float(velocity_scale),
@@ -841,6 +1089,7 @@ def retime(
         waypoint_times=waypoint_times,
         path=gpath,
         scaling=scaling,
+        qddd=qddd,
     )
 
 

@@ -25,7 +25,14 @@ import numpy as np
 
 from .errors import InvalidInputError
 
-__all__ = ["TimeScaling", "Trajectory", "JOINT_TRAJECTORY_UNITS"]
+__all__ = [
+    "JOINT_TRAJECTORY_UNITS",
+    "SmoothedTimeScaling",
+    "TimeScaling",
+    "Trajectory",
+    "path_knots",
+    "path_third_derivative",
+]
 
 #: Units of the fields of :meth:`Trajectory.to_joint_trajectory` (revolute joints).
 JOINT_TRAJECTORY_UNITS = {
@@ -140,6 +147,196 @@ class TimeScaling:
         return f"TimeScaling(K={self.gridpoints.size}, duration={self.duration:.4f} s)"
 
 
+class SmoothedTimeScaling:
+    """A jerk-limited time scaling: a :class:`TimeScaling` through a moving average.
+
+    ``s_f(t) = (1/w) ∫_{t-w}^{t} s(u) du`` with ``s`` the constant-acceleration
+    scaling ``base`` (held at its end values outside ``[0, T]``) and ``w`` the
+    ``window`` (s): a box (FIR) filter of the motion law, as in Biagiotti &
+    Melchiorri, "FIR filters for online trajectory planning with time- and
+    frequency-domain specifications" (Control Eng. Practice, 2012). Then
+
+    - ``ṡ_f(t) = (s(t) - s(t-w)) / w``, ``s̈_f(t) = (ṡ(t) - ṡ(t-w)) / w``,
+    - ``s⃛_f(t) = (s̈(t) - s̈(t-w)) / w``, piecewise constant and bounded,
+
+    so ``s_f`` is C² (``s̈_f`` is continuous), starts and ends at rest with
+    zero acceleration, and between consecutive :attr:`knots` (the base's
+    gridpoint times and those times + ``w``) it is a cubic in ``t``. The
+    motion lasts ``T + w``.
+
+    Parameters
+    ----------
+    base : TimeScaling
+    window : float
+        Filter length ``w`` > 0, s.
+    """
+
+    def __init__(self, base: TimeScaling, window: float):
+        w = float(window)
+        if not (math.isfinite(w) and w > 0):
+            raise InvalidInputError(f"window must be a positive finite number, got {window!r}")
+        self.base = base
+        self.window = w
+        g, tt = base.gridpoints, base.times
+        self._s0, self._s1 = float(g[0]), float(g[-1])
+        #: Times (s) between which ``s_f`` is one cubic, increasing, from 0 to :attr:`duration`.
+        self.knots = np.unique(np.concatenate((tt, tt + w)))
+        self._knot_s: np.ndarray | None = None
+        self._ext: tuple | None = None
+
+    @property
+    def gridpoints(self) -> np.ndarray:
+        """The base scaling's gridpoints (path parameters)."""
+        return self.base.gridpoints
+
+    @property
+    def duration(self) -> float:
+        """Total time ``T + w``, s."""
+        return self.base.duration + self.window
+
+    def _window_integral(self, t: np.ndarray, ref: np.ndarray) -> np.ndarray:
+        """``∫_{t-w}^{t} (s(u) - ref) du``, summed interval by interval (no
+        cancellation between large running integrals)."""
+        b = self.base
+        K = b.gridpoints.size
+        if self._ext is None:
+            # extended intervals: 0 = (-inf, 0] at s0, 1..K-1 the base's, K = [T, inf) at s1
+            self._ext = (
+                np.concatenate(([self._s0], b.gridpoints[:-1], [self._s1])),
+                np.concatenate(([0.0], b.velocities[:-1], [0.0])),
+                np.concatenate(([0.0], b.accelerations, [0.0])),
+                np.concatenate(([0.0], b.times[:-1], [b.times[-1]])),
+            )
+        g, v, a, t0 = self._ext
+        edges = b.times  # interval e (1..K-1) is [times[e-1], times[e]]
+        lo, hi = t - self.window, t
+        i_lo = np.searchsorted(edges, lo, side="right")
+        i_hi = np.searchsorted(edges, hi, side="right")
+        i_lo, i_hi = np.minimum(i_lo, K), np.minimum(i_hi, K)
+        out = np.zeros_like(t)
+        for off in range(int((i_hi - i_lo).max(initial=0)) + 1):
+            e = np.minimum(i_lo + off, i_hi)
+            live = (i_lo + off) <= i_hi
+            start = np.where(e == 0, -np.inf, edges[np.maximum(e - 1, 0)])
+            end = np.where(e >= K, np.inf, edges[np.minimum(e, K - 1)])
+            x0 = np.maximum(lo, start) - t0[e]
+            x1 = np.minimum(hi, end) - t0[e]
+            x0 = np.where(live, x0, 0.0)
+            x1 = np.where(live, np.maximum(x1, x0), 0.0)
+            d = x1 - x0
+            part = (
+                (g[e] - ref) * d + 0.5 * v[e] * (x1 * x1 - x0 * x0) + a[e] * (x1**3 - x0**3) / 6.0
+            )
+            out += np.where(live, part, 0.0)
+        return out
+
+    def derivatives(self, t: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``s_f``, ``ṡ_f``, ``s̈_f``, ``s⃛_f`` at times ``t`` (any shape), s.
+
+        At a knot the jerk of the following piece is returned; times outside
+        ``[0, duration]`` hold the end parameter at rest.
+        """
+        ta = np.asarray(t, dtype=np.float64)
+        flat = ta.reshape(-1)
+        w = self.window
+        s_now, sd_now, sdd_now = self.base.evaluate(flat)
+        s_old, sd_old, sdd_old = self.base.evaluate(flat - w)
+        s = s_old + self._window_integral(flat, s_old) / w
+        s = np.clip(s, self._s0, self._s1)
+        sd = np.maximum((s_now - s_old) / w, 0.0)
+        sdd = (sd_now - sd_old) / w
+        sddd = (sdd_now - sdd_old) / w
+        before, after = flat <= 0.0, flat >= self.duration
+        s[before], s[after] = self._s0, self._s1
+        rest = (flat < 0.0) | after  # at t = 0 the jerk of the first piece
+        for x in (sd, sdd, sddd):
+            x[rest] = 0.0
+        shape = ta.shape
+        return s.reshape(shape), sd.reshape(shape), sdd.reshape(shape), sddd.reshape(shape)
+
+    def evaluate(self, t: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``s(t)``, ``ṡ(t)``, ``s̈(t)`` at times ``t`` (as :meth:`TimeScaling.evaluate`)."""
+        s, sd, sdd, _ = self.derivatives(t)
+        return s, sd, sdd
+
+    def time_at(self, s: Any) -> np.ndarray:
+        """Inverse of ``s_f(t)``: the first time the parameter reaches ``s`` (s).
+
+        The cubic piece holding ``s`` is found among the :attr:`knots`, then
+        safeguarded Newton steps (bisection when a step leaves the bracket)
+        converge to rounding.
+        """
+        sa = np.clip(np.asarray(s, dtype=np.float64), self._s0, self._s1)
+        flat = sa.reshape(-1)
+        if self._knot_s is None:
+            self._knot_s = self.evaluate(self.knots)[0]
+        ks = self._knot_s
+        i = np.clip(np.searchsorted(ks, flat, side="left") - 1, 0, ks.size - 2)
+        lo, hi = self.knots[i].copy(), self.knots[i + 1].copy()
+        x = 0.5 * (lo + hi)
+        for _ in range(30):
+            f, fd, _ = self.evaluate(x)
+            r = f - flat
+            lo = np.where(r < 0, x, lo)
+            hi = np.where(r > 0, x, hi)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                xn = x - r / fd
+            bad = ~np.isfinite(xn) | (xn < lo) | (xn > hi)
+            xn = np.where(bad, 0.5 * (lo + hi), xn)
+            done = np.abs(xn - x) <= 1e-14 * self.duration
+            x = xn
+            if done.all():
+                break
+        x[flat <= self._s0] = 0.0
+        x[flat >= self._s1] = np.minimum(x[flat >= self._s1], self.duration)
+        return x.reshape(sa.shape)
+
+    def __repr__(self) -> str:
+        return (
+            f"SmoothedTimeScaling(K={self.base.gridpoints.size}, window={self.window:.4g} s, "
+            f"duration={self.duration:.4f} s)"
+        )
+
+
+def path_knots(path: Any) -> np.ndarray | None:
+    """The path parameters between which ``path`` is one polynomial
+    (``breakpoints``, else ``ss_waypoints``), or None when unknown."""
+    k = getattr(path, "breakpoints", None)
+    if k is None:
+        k = getattr(path, "ss_waypoints", None)
+    return None if k is None else np.asarray(k, dtype=np.float64).reshape(-1)
+
+
+def path_third_derivative(path: Any, s: Any) -> np.ndarray:
+    """``q⁽³⁾(s)`` of a geometric path, (M, nq) for (M,) ``s``.
+
+    Every path class of this package (and toppra's splines) is a polynomial
+    of degree ≤ 3 between its :func:`path_knots`, so ``q''`` is linear on a
+    span and ``q⁽³⁾`` its slope, computed exactly (up to rounding) from two
+    ``path(·, 2)`` evaluations inside the span. For a path without known
+    knots it is a central difference of ``q''`` (step 1e-5 of the interval).
+    """
+    flat = np.asarray(s, dtype=np.float64).reshape(-1)
+    s0, s1 = (float(x) for x in path.path_interval)
+    knots = path_knots(path)
+    if knots is None or knots.size < 2:
+        h = 1e-5 * (s1 - s0)
+        a = np.clip(flat - h, s0, s1)
+        b = np.clip(flat + h, s0, s1)
+        d2a = np.asarray(path(a, 2), dtype=np.float64).reshape(flat.size, -1)
+        d2b = np.asarray(path(b, 2), dtype=np.float64).reshape(flat.size, -1)
+        return (d2b - d2a) / np.where(b > a, b - a, 1.0)[:, None]
+    knots = np.unique(np.clip(np.concatenate(([s0], knots, [s1])), s0, s1))
+    span = np.clip(np.searchsorted(knots, flat, side="right") - 1, 0, knots.size - 2)
+    used, inv = np.unique(span, return_inverse=True)
+    ka, kb = knots[used], knots[used + 1]
+    pa, pb = ka + 0.25 * (kb - ka), ka + 0.75 * (kb - ka)
+    n = used.size
+    d2 = np.asarray(path(np.concatenate((pa, pb)), 2), dtype=np.float64).reshape(2, n, -1)
+    slope = (d2[1] - d2[0]) / (pb - pa)[:, None]
+    return slope[inv.reshape(-1)]
+
+
 def _jsonable(x: Any) -> Any:
     if isinstance(x, np.ndarray):
         return x.tolist()
@@ -188,8 +385,13 @@ class Trajectory:
         Time (s) at which each input waypoint is passed.
     path : toppra AbstractGeometricPath or None
         The geometric path ``q(s)`` the trajectory was timed from.
-    scaling : TimeScaling or None
+    scaling : TimeScaling, SmoothedTimeScaling or None
         ``s(t)``; with :attr:`path` it makes :meth:`sample` exact.
+    qddd : (N, nq) float64 or None
+        Joint jerks (rad/s³) at the samples when the timing is jerk-limited
+        (a :class:`SmoothedTimeScaling`): the analytic
+        ``q⁽³⁾ ṡ³ + 3 q'' ṡ s̈ + q' s⃛`` (the right-hand value at a knot).
+        See :attr:`jerk`.
     """
 
     t: np.ndarray
@@ -203,7 +405,8 @@ class Trajectory:
     stages: dict = field(default_factory=dict)
     waypoint_times: np.ndarray | None = None
     path: Any = None
-    scaling: TimeScaling | None = None
+    scaling: Any = None
+    qddd: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         t = np.asarray(self.t, dtype=np.float64).reshape(-1)
@@ -225,6 +428,8 @@ class Trajectory:
         )
         if self.waypoint_times is not None:
             self.waypoint_times = np.asarray(self.waypoint_times, dtype=np.float64).reshape(-1)
+        if self.qddd is not None:
+            self.qddd = _matrix(self.qddd, nq, "qddd", t.size)
 
     # ------------------------------------------------------------------
 
@@ -240,6 +445,51 @@ class Trajectory:
 
     def __len__(self) -> int:
         return int(self.t.size)
+
+    @property
+    def jerk(self) -> np.ndarray:
+        """(N, nq) joint jerk at the samples, rad/s³.
+
+        :attr:`qddd` when the trajectory carries it (jerk-limited timing);
+        otherwise the finite difference of :attr:`qdd` over each sample
+        interval (row k: ``(qdd[k+1] - qdd[k]) / (t[k+1] - t[k])``, the last
+        row repeats the one before) — what a controller stepping at the
+        sample rate sees when the accelerations jump.
+        """
+        if self.qddd is not None:
+            return self.qddd
+        if self.t.size < 2:
+            return np.zeros_like(self.qdd)
+        d = np.diff(self.qdd, axis=0) / np.diff(self.t)[:, None]
+        return np.vstack((d, d[-1:]))
+
+    def sample_jerk(self, times: Any) -> np.ndarray:
+        """Joint jerk (rad/s³) at arbitrary ``times`` (s): (M, nq), or (nq,) for a scalar.
+
+        Exact (``q⁽³⁾ ṡ³ + 3 q'' ṡ s̈ + q' s⃛``, the right-hand value at a
+        knot) when the trajectory carries its :attr:`path` and a jerk-limited
+        :attr:`scaling` (one with ``derivatives``); otherwise the slope of
+        the linearly interpolated accelerations between the samples.
+        """
+        ta = np.asarray(times, dtype=np.float64)
+        scalar = ta.ndim == 0
+        flat = ta.reshape(-1)
+        if not np.isfinite(flat).all():
+            raise InvalidInputError("times must be finite")
+        if self.path is not None and hasattr(self.scaling, "derivatives"):
+            s, sd, sdd, sddd = self.scaling.derivatives(flat - self.t[0])
+            d1 = np.asarray(self.path(s, 1), dtype=np.float64).reshape(flat.size, self.nq)
+            d2 = np.asarray(self.path(s, 2), dtype=np.float64).reshape(flat.size, self.nq)
+            d3 = path_third_derivative(self.path, s)
+            j = d3 * (sd**3)[:, None] + 3.0 * d2 * (sd * sdd)[:, None] + d1 * sddd[:, None]
+        elif self.t.size < 2:
+            j = np.zeros((flat.size, self.nq))
+        else:
+            inside = (flat >= self.t[0]) & (flat <= self.t[-1])
+            i = np.clip(np.searchsorted(self.t, flat, side="right") - 1, 0, self.t.size - 2)
+            j = (self.qdd[i + 1] - self.qdd[i]) / (self.t[i + 1] - self.t[i])[:, None]
+            j[~inside] = 0.0
+        return j[0] if scalar else j
 
     def sample(self, times: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Positions, velocities and accelerations at arbitrary ``times`` (s).
@@ -323,6 +573,7 @@ class Trajectory:
             "metrics": _jsonable(self.metrics),
             "stages": _jsonable(self.stages),
             "waypoint_times": None if self.waypoint_times is None else self.waypoint_times.tolist(),
+            **({} if self.qddd is None else {"qddd": self.qddd.tolist()}),
         }
 
     @classmethod
@@ -340,6 +591,7 @@ class Trajectory:
                 metrics=dict(d.get("metrics") or {}),
                 stages=dict(d.get("stages") or {}),
                 waypoint_times=d.get("waypoint_times"),
+                qddd=d.get("qddd"),
             )
         except KeyError as exc:
             raise InvalidInputError(f"trajectory dict is missing key {exc}") from exc
