@@ -203,6 +203,7 @@ def plan_trajectory(
     joint_space_time_limit: float = 2.0,
     route: str = "auto",
     planner: str = "rrt-connect",
+    jerk_limit: Any = "auto",
 ) -> Any:
     """Plan a Δ-safe, smooth, time-optimal trajectory from ``q_start`` to ``goal``.
 
@@ -240,8 +241,9 @@ def plan_trajectory(
         Spacing of the IK targets along the end-effector path (m).
     smoothing : dict, optional
         Keyword options for :func:`hevc_otpa.smooth`.
-    velocity_scale, acceleration_scale, torque_scale, acceleration_limit, rate
-        Passed to :func:`hevc_otpa.retime`.
+    velocity_scale, acceleration_scale, torque_scale, acceleration_limit, rate, jerk_limit
+        Passed to :func:`hevc_otpa.retime` (``jerk_limit="auto"``: the
+        robot's datasheet jerk limits, 7500 rad/s³ for the Panda; None: off).
     seed : int
         Seeds every randomised step (IK restarts, OMPL): same seed, same result.
     route : {"auto", "joint", "workspace"}
@@ -367,7 +369,7 @@ def plan_trajectory(
         return _finish(
             robot, world, q0, Q, jp, res, kind, p_goal, R_goal, delta, stages, partial,
             smoothing, velocity_scale, acceleration_scale, torque_scale, acceleration_limit,
-            rate, method, ee_clearance, None,
+            rate, method, ee_clearance, None, jerk_limit=jerk_limit,
         )  # fmt: skip
 
     # -------------------------------------------------------------- grid
@@ -449,7 +451,7 @@ def plan_trajectory(
     return _finish(
         robot, world, q0, Q, jp, res, kind, p_goal, R_goal, delta, stages, partial,
         smoothing, velocity_scale, acceleration_scale, torque_scale, acceleration_limit,
-        rate, method, ee_clearance, grid,
+        rate, method, ee_clearance, grid, jerk_limit=jerk_limit,
     )  # fmt: skip
 
 
@@ -480,7 +482,7 @@ def _nearest_safe_ik(robot, world, target, q0, delta, seed, partial) -> np.ndarr
 def _finish(
     robot, world, q0, Q, jp, res, kind, p_goal, R_goal, delta, stages, partial,
     smoothing, velocity_scale, acceleration_scale, torque_scale, acceleration_limit,
-    rate, method, ee_clearance, grid,
+    rate, method, ee_clearance, grid, jerk_limit="auto",
 ):  # fmt: skip
     """Smoothing, retiming, the final sampled check and the metrics."""
     from .retiming import retime
@@ -512,6 +514,7 @@ def _finish(
             torque_scale=torque_scale,
             acceleration_limit=acceleration_limit,
             rate=rate,
+            jerk_limit=jerk_limit,
         )
     except PlanningError as e:
         e.partial = partial

@@ -23,6 +23,20 @@ the problem is solved again, up to ``max_tighten`` times. A trajectory is
 returned only if every check is within ``tolerance`` (default 0) of every
 limit; otherwise :class:`RetimingError` says which constraint failed.
 
+**Jerk limits** (``jerk_limit=``, default the Panda's datasheet 7500 rad/s³,
+:data:`DEFAULT_JERK_LIMITS`): TOPP-RA's output steps the path acceleration,
+so joint accelerations jump. The jerk-limited timing is that output through
+a moving average of length ``w`` (a box FIR filter,
+:class:`~hevc_otpa.trajectory.SmoothedTimeScaling`), which turns each step
+into a ramp: ``s⃛ = (s̈(t) − s̈(t−w)) / w``. ``w`` starts at the largest jump
+of ``q′ s̈`` over the jerk limit and is lengthened by the measured excess;
+if that stops helping (the path's own ``q⁽³⁾ṡ³ + 3q″ṡs̈`` dominate), the
+velocity and acceleration limits handed to TOPP-RA are tightened instead.
+Jerk, velocity and acceleration are then bounded over the whole motion
+(:func:`smooth_peaks`: on each piece they are polynomials in ``t`` of
+degree ≤ 8, bounded by their Bernstein coefficients — never below the peak)
+and torque is checked on every sample, all under the same tightening loop.
+
 :func:`trapezoidal_timing` is the simple reference: stop at each waypoint,
 time-optimal trapezoidal (or triangular) velocity profile along each
 straight joint-space segment under the same velocity/acceleration limits.
@@ -565,7 +579,7 @@ def _window_estimate(path: Any, base: TimeScaling, jerk: np.ndarray) -> float:
 
 
 # Rounds of lengthening the filter window before the limits are tightened instead.
-_WINDOW_ROUNDS = 8
+_WINDOW_ROUNDS = 12
 # The peaks of a jerk-limited timing are bounded on pieces of (at most) this
 # many sample intervals (4 ms at 1 kHz: bounds within ~1e-4 of the peaks).
 _PIECE_SAMPLES = 4
@@ -592,7 +606,7 @@ def _fit_window(
             s, sd, sdd, s3 = sc.derivatives(t)
             jpk = np.abs(_sample_jerk(path, s, sd, sdd, s3)).max(axis=0)
         r = float(np.max(jpk / jerk))
-        if r <= 1.0 + tol or r > 0.95 * prev:
+        if r <= 1.0 + tol or r >= prev * (1.0 - 1e-4):  # within, or no longer helping
             return sc, t, pk
         prev = r
         w *= r * _AIM
@@ -844,6 +858,17 @@ def retime(
         Maximum number of tighten-and-resolve rounds after the first solve.
     velocity_limit, torque_limit : float or (nq,) array-like, optional
         Replace the URDF velocity (rad/s) / effort (N·m) limits before scaling.
+    jerk_limit : "auto", None, False, True, float or (nq,) array-like
+        Joint jerk limits, rad/s³ (:func:`resolve_jerk_limit`). ``"auto"``
+        (default): :data:`DEFAULT_JERK_LIMITS` — 7500 rad/s³ on every joint
+        of the Panda (its datasheet), off for robots without an entry;
+        None/False: off (TOPP-RA's constant-acceleration output, whose
+        acceleration jumps). When on, TOPP-RA's profile ``s(t)`` is passed
+        through a moving average of length ``w`` (:class:`SmoothedTimeScaling`,
+        ``w`` fitted so the jerk bound holds; the motion lasts ``w`` longer —
+        about 2 ms on the Panda) and the jerk is verified between the samples
+        as well (:func:`smooth_peaks`, with velocity and acceleration);
+        :attr:`Trajectory.qddd` holds it at the samples.
 
     Returns
     -------
@@ -852,8 +877,11 @@ def retime(
         (``peak_velocity_ratio[_max]`` etc., relative to the nominal limits),
         ``energy`` (J), ``tighten_iterations``, ``initial_peak_ratio`` (the
         first TOPP-RA solution's peaks, i.e. the overshoot before tightening),
-        ``tighten_history``, ``gridpoints`` and ``toppra_time_s``;
-        ``limits`` the nominal and tightened limits.
+        ``tighten_history``, ``gridpoints`` and ``toppra_time_s``; with jerk
+        limits also ``peak_jerk_ratio[_max]`` (between the samples too),
+        ``peak_jerk_ratio_samples[_max]``, ``jerk_window_s`` (the filter length)
+        and ``duration_constant_acceleration`` (the filtered TOPP-RA duration);
+        ``limits`` the nominal (``jerk`` included, or None) and tightened limits.
 
     Raises
     ------
@@ -864,8 +892,8 @@ def retime(
         sample); ``"torque"``: gravity alone exceeds an effort limit (index =
         gridpoint) or TOPP-RA is infeasible only with the torque constraint;
         ``"solver"``: TOPP-RA failed otherwise; ``"velocity"`` /
-        ``"acceleration"`` / ``"torque"`` with a sample index: still violated
-        after ``max_tighten`` rounds.
+        ``"acceleration"`` / ``"torque"`` / ``"jerk"`` with a sample index:
+        still violated after ``max_tighten`` rounds.
     """
     t_start = time.perf_counter()
     rate = _positive_scalar(rate, "rate")

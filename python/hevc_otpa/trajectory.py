@@ -288,7 +288,7 @@ class SmoothedTimeScaling:
             if done.all():
                 break
         x[flat <= self._s0] = 0.0
-        x[flat >= self._s1] = np.minimum(x[flat >= self._s1], self.duration)
+        x[flat >= self._s1] = self.duration  # reached exactly only at the end
         return x.reshape(sa.shape)
 
     def __repr__(self) -> str:
