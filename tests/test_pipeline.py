@@ -146,3 +146,23 @@ def test_bad_input(setup):
         ho.plan_trajectory(robot, scene, robot.ready, outside, DELTA, grid=grid)
     with pytest.raises(ValueError, match="equals q_start"):
         ho.plan_trajectory(robot, scene, robot.ready, np.array(robot.ready), DELTA, grid=grid)
+
+
+def test_auto_route_falls_back_to_joint_space(setup, monkeypatch):
+    """A position goal whose end-effector route fails is planned to the
+    nearest Δ-safe IK solution in joint space, and the result says so."""
+    robot, scene, grid = setup
+    from hevc_otpa import jointpath
+
+    def fail(*args, **kwargs):
+        raise jointpath.JointPathError("forced: no IK along the route")
+
+    monkeypatch.setattr(jointpath, "workspace_to_joint_path", fail)
+    target = np.array([0.35, 0.30, 0.35])
+    traj = ho.plan_trajectory(robot, scene, robot.ready, target, DELTA, grid=grid)
+    _check_trajectory(robot, grid, traj, DELTA)
+    assert traj.metrics["route"] == "joint-space"
+    assert "forced" in traj.metrics["workspace_failure"]
+    assert np.linalg.norm(robot.ee_position(traj.q[-1]) - target) <= 1e-4
+    with pytest.raises(jointpath.JointPathError, match="forced"):
+        ho.plan_trajectory(robot, scene, robot.ready, target, DELTA, grid=grid, route="workspace")

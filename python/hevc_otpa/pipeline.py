@@ -248,11 +248,14 @@ def plan_trajectory(
         Seeds every randomised step (IK restarts, OMPL): same seed, same result.
     route : {"auto", "joint", "workspace"}
         "joint": plan in joint space (:func:`hevc_otpa.plan_joint`) to the
-        goal configuration (for a position or pose goal: the Δ-safe IK
-        solution nearest ``q_start`` among seeded restarts); no grid is built.
-        "workspace": the HEVC end-effector path and IK along it (joint-space
-        planning only where that route fails). "auto": "joint" for a joint
-        goal, "workspace" otherwise. ``metrics["route"]`` says what was taken.
+        goal configuration (for a position or pose goal: the distinct Δ-safe
+        IK solutions of seeded restarts, nearest ``q_start`` first, the first
+        one reachable); no grid is built. "workspace": the HEVC end-effector
+        path and IK along it (joint-space planning only where that route
+        fails). "auto": "joint" for a joint goal; for a position or pose
+        goal the end-effector route, and the joint route when that fails.
+        ``metrics["route"]`` says what was taken and
+        ``metrics["workspace_failure"]`` why the end-effector route was left.
     planner : str
         The joint-space planner (:data:`hevc_otpa.jointpath.JOINT_PLANNERS`):
         "rrt-connect" (the Rust core) or an OMPL baseline.
@@ -278,7 +281,6 @@ def plan_trajectory(
         JOINT_PLANNERS,
         IKError,
         JointPathError,
-        plan_joint,
         workspace_to_joint_path,
     )
     from .planning import plan
@@ -340,143 +342,211 @@ def plan_trajectory(
             cos = (np.trace(M0[:3, :3].T @ R_goal) - 1.0) / 2.0
             keep_orientation = math.acos(min(1.0, max(-1.0, cos))) <= 1e-3
     res = None
-    if joint_route:
-        # ---------------------------------------------------- joint-space route
-        stages["grid"] = 0.0
-        t0 = time.perf_counter()
-        if q_goal is None:
-            q_goal = _nearest_safe_ik(robot, world, g, q0, delta, seed, partial)
-        stages["ik"] = time.perf_counter() - t0
-        t0 = time.perf_counter()
+    fallback: str | None = None
+    if not joint_route:
+        try:
+            # -------------------------------------------------------------- grid
+            t0 = time.perf_counter()
+            if grid is None:
+                bnds = reach_bounds(robot) if bounds is None else bounds
+                grid = scene_grid(scene, resolution, bnds)
+            partial["grid"] = grid
+            d_ends = grid.clearance(np.array([p0, p_goal]))
+            if ee_clearance is None:
+                ee_clearance = min(delta + _hand_radius(robot), 0.95 * float(d_ends.min()))
+                ee_clearance = max(ee_clearance, 0.0)
+            if method == "hevc":  # build the lattice here: a per-grid cost, not a per-query one
+                grid._core.prepare("hevc", float(ee_clearance))
+            stages["grid"] = time.perf_counter() - t0
+
+            # -------------------------------------------------------------- search
+            t0 = time.perf_counter()
+            try:
+                res = plan(
+                    grid,
+                    p0,
+                    p_goal,
+                    method=method,
+                    clearance=float(ee_clearance),
+                    **(search_options or {}),
+                )
+            except InvalidInputError as e:
+                raise NoPathError(
+                    f"search: end-effector path endpoints invalid at ee_clearance "
+                    f"{ee_clearance:.4f} m: {e}",
+                    partial=partial,
+                ) from e
+            except NoPathError as e:
+                raise type(e)(f"search: {e}", partial=partial) from e
+            partial["ee_path"] = res.path
+            stages["search"] = time.perf_counter() - t0
+
+            # -------------------------------------------------------------- ik
+            t0 = time.perf_counter()
+            try:
+                jp = workspace_to_joint_path(
+                    robot,
+                    world,
+                    res.path,
+                    q0,
+                    delta,
+                    step=ik_step,
+                    keep_orientation=bool(keep_orientation),
+                    seed=seed,
+                    time_limit=joint_space_time_limit,
+                    certify=False,  # the smoothing stage certifies the curve it returns
+                )
+            except (IKError, JointPathError) as e:
+                e.partial = partial
+                raise
+            Q = jp.q
+            if kind in ("joints", "pose"):
+                if q_goal is None:  # pose: IK seeded at the end of the route
+                    target = g
+                    best = None
+                    for a, seed_q in enumerate([Q[-1], q0, robot.ready]):
+                        sol = robot.ik(target, seed_q, q_prev=Q[-1], seed=seed * 100 + a)
+                        if sol.success and robot.is_safe(sol.q, world, delta):
+                            best = sol.q
+                            break
+                    if best is None:
+                        raise IKError(
+                            f"no Δ-safe IK solution for the goal pose (last reason: {sol.reason})",
+                            partial=partial,
+                        )
+                    q_goal = best
+                try:
+                    tail = _join(robot, world, Q[-1], q_goal, delta, seed, joint_space_time_limit)
+                except PlanningError as e:
+                    raise JointPathError(
+                        f"ik: cannot connect the route's end to the goal configuration: {e}",
+                        partial=partial,
+                    ) from e
+                Q = np.vstack([Q, tail[1:]])
+            partial["joint_path"] = Q
+            stages["ik"] = time.perf_counter() - t0
+
+            return _finish(
+                robot, world, q0, Q, jp, res, kind, p_goal, R_goal, delta, stages, partial,
+                smoothing, velocity_scale, acceleration_scale, torque_scale, acceleration_limit,
+                rate, method, ee_clearance, grid, jerk_limit=jerk_limit,
+            )  # fmt: skip
+        except PlanningError as e:
+            if route != "auto":
+                raise
+            # a position or pose goal the end-effector route cannot serve:
+            # plan to the nearest Δ-safe IK solution in joint space instead
+            fallback = f"{e.stage}: {e}"
+            partial["workspace_failure"] = fallback
+            workspace_error = e
+        try:
+            return _plan_in_joint_space(
+                robot, world, q0, g, q_goal, kind, p_goal, R_goal, delta, stages, partial,
+                planner, joint_space_time_limit, seed, fallback, smoothing, velocity_scale,
+                acceleration_scale, torque_scale, acceleration_limit, rate, method, jerk_limit,
+            )  # fmt: skip
+        except PlanningError as e:
+            # both routes failed: the end-effector route's stage and reason
+            # first, then why joint space could not serve the goal either
+            workspace_error.args = (f"{workspace_error} (joint-space fallback: {e.stage}: {e})",)
+            workspace_error.partial = partial
+            raise workspace_error from e
+    return _plan_in_joint_space(
+        robot, world, q0, g, q_goal, kind, p_goal, R_goal, delta, stages, partial,
+        planner, joint_space_time_limit, seed, None, smoothing, velocity_scale,
+        acceleration_scale, torque_scale, acceleration_limit, rate, method, jerk_limit,
+    )  # fmt: skip
+
+
+def _plan_in_joint_space(
+    robot, world, q0, g, q_goal, kind, p_goal, R_goal, delta, stages, partial,
+    planner, joint_space_time_limit, seed, fallback, smoothing, velocity_scale,
+    acceleration_scale, torque_scale, acceleration_limit, rate, method, jerk_limit,
+):  # fmt: skip
+    """The joint-space route: to ``q_goal``, or to the nearest reachable Δ-safe
+    IK solution of ``g``; ``fallback`` is why the end-effector route was left."""
+    from .jointpath import plan_joint
+
+    # ------------------------------------------------------- joint-space route
+    # (a joint goal; route="joint"; or the fallback of route="auto" when the
+    # end-effector route fails for a position or pose goal)
+    res = None
+    stages["grid"] = stages.get("grid", 0.0)
+    t0 = time.perf_counter()
+    if q_goal is None:
+        goals = _safe_ik_solutions(robot, world, g, q0, delta, seed, partial)
+    else:
+        goals = [q_goal]
+    stages["ik"] = stages.get("ik", 0.0) + time.perf_counter() - t0
+    t0 = time.perf_counter()
+    # the nearest reachable IK solution: try them nearest first
+    for k, qg in enumerate(goals):
         try:
             jp = plan_joint(
                 robot,
                 world,
                 q0,
-                q_goal,
+                qg,
                 delta,
                 planner=planner,
                 timeout=joint_space_time_limit,
                 seed=seed,
             )
+            break
         except PlanningError as e:
-            e.partial = partial
-            raise
-        Q = jp.q
-        partial["joint_path"] = Q
-        stages["search"] = time.perf_counter() - t0
-        ee_clearance = float("nan")
-        return _finish(
-            robot, world, q0, Q, jp, res, kind, p_goal, R_goal, delta, stages, partial,
-            smoothing, velocity_scale, acceleration_scale, torque_scale, acceleration_limit,
-            rate, method, ee_clearance, None, jerk_limit=jerk_limit,
-        )  # fmt: skip
-
-    # -------------------------------------------------------------- grid
-    t0 = time.perf_counter()
-    if grid is None:
-        bnds = reach_bounds(robot) if bounds is None else bounds
-        grid = scene_grid(scene, resolution, bnds)
-    partial["grid"] = grid
-    d_ends = grid.clearance(np.array([p0, p_goal]))
-    if ee_clearance is None:
-        ee_clearance = min(delta + _hand_radius(robot), 0.95 * float(d_ends.min()))
-        ee_clearance = max(ee_clearance, 0.0)
-    if method == "hevc":  # build the lattice here: a per-grid cost, not a per-query one
-        grid._core.prepare("hevc", float(ee_clearance))
-    stages["grid"] = time.perf_counter() - t0
-
-    # -------------------------------------------------------------- search
-    t0 = time.perf_counter()
-    try:
-        res = plan(
-            grid, p0, p_goal, method=method, clearance=float(ee_clearance), **(search_options or {})
-        )
-    except InvalidInputError as e:
-        raise NoPathError(
-            f"search: end-effector path endpoints invalid at ee_clearance "
-            f"{ee_clearance:.4f} m: {e}",
-            partial=partial,
-        ) from e
-    except NoPathError as e:
-        raise type(e)(f"search: {e}", partial=partial) from e
-    partial["ee_path"] = res.path
-    stages["search"] = time.perf_counter() - t0
-
-    # -------------------------------------------------------------- ik
-    t0 = time.perf_counter()
-    try:
-        jp = workspace_to_joint_path(
-            robot,
-            world,
-            res.path,
-            q0,
-            delta,
-            step=ik_step,
-            keep_orientation=bool(keep_orientation),
-            seed=seed,
-            time_limit=joint_space_time_limit,
-            certify=False,  # the smoothing stage certifies the curve it returns
-        )
-    except (IKError, JointPathError) as e:
-        e.partial = partial
-        raise
+            if k + 1 == len(goals):
+                e.partial = partial
+                raise
+    if fallback is not None:
+        jp.route = "joint-space"
+        jp.diagnostics["workspace_failure"] = fallback
     Q = jp.q
-    if kind in ("joints", "pose"):
-        if q_goal is None:  # pose: IK seeded at the end of the route
-            target = g
-            best = None
-            for a, seed_q in enumerate([Q[-1], q0, robot.ready]):
-                sol = robot.ik(target, seed_q, q_prev=Q[-1], seed=seed * 100 + a)
-                if sol.success and robot.is_safe(sol.q, world, delta):
-                    best = sol.q
-                    break
-            if best is None:
-                raise IKError(
-                    f"no Δ-safe IK solution for the goal pose (last reason: {sol.reason})",
-                    partial=partial,
-                )
-            q_goal = best
-        try:
-            tail = _join(robot, world, Q[-1], q_goal, delta, seed, joint_space_time_limit)
-        except PlanningError as e:
-            raise JointPathError(
-                f"ik: cannot connect the route's end to the goal configuration: {e}",
-                partial=partial,
-            ) from e
-        Q = np.vstack([Q, tail[1:]])
     partial["joint_path"] = Q
-    stages["ik"] = time.perf_counter() - t0
-
+    stages["search"] = stages.get("search", 0.0) + time.perf_counter() - t0
     return _finish(
         robot, world, q0, Q, jp, res, kind, p_goal, R_goal, delta, stages, partial,
         smoothing, velocity_scale, acceleration_scale, torque_scale, acceleration_limit,
-        rate, method, ee_clearance, grid, jerk_limit=jerk_limit,
+        rate, method, float("nan"), None, jerk_limit=jerk_limit,
     )  # fmt: skip
 
 
-def _nearest_safe_ik(robot, world, target, q0, delta, seed, partial) -> np.ndarray:
-    """The Δ-safe IK solution of ``target`` nearest ``q0`` (joint distance)
-    among restarts seeded at q0, the ready pose and seeded random configurations."""
-    from .jointpath import IKError
+def _safe_ik_solutions(robot, world, target, q0, delta, seed, partial) -> list[np.ndarray]:
+    """The distinct Δ-safe IK solutions of ``target``, nearest ``q0`` (joint
+    distance) first, from restarts seeded at q0, the ready pose and seeded
+    random configurations."""
+    from .ik import IKConfig
+    from .jointpath import IKError, _push
 
+    target = np.asarray(target, dtype=np.float64)
+    rows = 3 if target.shape == (3,) else 6
     seeds = [q0, np.asarray(robot.ready)] + [
         robot.random_configuration(seed * 1000 + k) for k in range(6)
     ]
-    best, reasons = None, set()
+    found: list[tuple[float, np.ndarray]] = []
+    reasons = set()
     for k, sq in enumerate(seeds):
         sol = robot.ik(target, sq, q_prev=q0, seed=seed * 100 + k)
         reasons.add(sol.reason)
-        if sol.success and robot.is_safe(sol.q, world, delta):
-            d = float(np.linalg.norm(sol.q - q0))
-            if best is None or d < best[0]:
-                best = (d, sol.q)
-    if best is None:
+        if not sol.success:
+            continue
+        q = sol.q
+        if not robot.is_safe(q, world, delta):
+            # converged but too close: climb the clearance in the null space
+            # of the end-effector task (as the workspace route does)
+            q, _, _ = _push(robot, world, q, target, delta + 0.01, IKConfig(), rows, 40, 0.05, 1e-4)
+            if not robot.is_safe(q, world, delta):
+                reasons.add("converged, not Δ-safe after the null-space push")
+                continue
+        if sol.success:
+            if all(np.abs(q - qf).max() > 1e-3 for _, qf in found):
+                found.append((float(np.linalg.norm(q - q0)), q))
+    if not found:
         raise IKError(
             f"no Δ-safe IK solution for the goal (IK outcomes: {sorted(reasons)})",
             partial=partial,
         )
-    return best[1]
+    found.sort(key=lambda x: x[0])
+    return [q for _, q in found]
 
 
 def _finish(
@@ -565,6 +635,7 @@ def _finish(
             "search_length": res.length if res is not None else None,
             "search_waypoints": len(res.path) if res is not None else len(Q),
             "joint_route": jp.route,
+            "workspace_failure": jp.diagnostics.get("workspace_failure"),
             "joint_waypoints": len(Q),
             "smoothing": {
                 "status": sinfo.status,
