@@ -52,7 +52,7 @@ import numpy as np
 import scipy.sparse as sp
 from toppra.interpolator import AbstractGeometricPath
 
-from . import metrics
+from . import _core, metrics
 from .errors import InvalidInputError, SmoothingError
 
 __all__ = ["BSplinePath", "RestToRestPath", "SmoothingInfo", "smooth", "certify_path"]
@@ -229,65 +229,17 @@ def certify_path(
     chord that fails is halved (up to ``max_split`` times) before the curve
     is declared unsafe: the failure may come from the allowance, not the curve.
     """
-    # how far any point of each link moves per unit of each joint (m/rad)
-    rho = robot.motion_bounds()
-    rho_all = rho
-    if not (
-        np.all(path.control >= robot.lower - 1e-12) and np.all(path.control <= robot.upper + 1e-12)
-    ):
-        return Certificate(False, 0, 0.0, 0.0, "joint limits")
-    bp = path.breakpoints
-
-    def dev(s0: float, s1: float) -> tuple[float, float]:
-        d = (s1 - s0) ** 2 / 8.0 * path.second_derivative_bound(s0, s1)
-        e_env = float((rho @ d).max()) if len(rho) else 0.0
-        e_all = float((rho_all @ d).max()) if len(rho_all) else 0.0
-        return e_env, e_all
-
-    pieces: list[tuple[float, float, float, float]] = []
-    k = 0
-    n = path.n_spans
-    while k < n:
-        s0 = bp[k]
-        e_env, e_all = dev(s0, bp[k + 1])
-        if e_env > max_deviation:  # split this span
-            m = int(math.ceil(math.sqrt(e_env / max_deviation)))
-            sub = np.linspace(s0, bp[k + 1], m + 1)
-            for a, b in zip(sub[:-1], sub[1:], strict=True):
-                pieces.append((a, b, *dev(a, b)))
-            k += 1
-            continue
-        j = k + 1
-        best = (e_env, e_all)
-        while j < n:
-            cand = dev(s0, bp[j + 1])
-            if cand[0] > max_deviation:
-                break
-            best = cand
-            j += 1
-        pieces.append((s0, bp[j], *best))
-        k = j
-    worst = 0.0
-    n_chords = 0
-    stack = [(a, b, e_env, e_all, 0) for a, b, e_env, e_all in reversed(pieces)]
-    while stack:
-        a, b, e_env, e_all, depth = stack.pop()
-        qa, qb = path(np.array([a, b]))
-        cert = robot.certify_segment(
-            qa, qb, grid, clearance + e_env, self_margin=self_margin + 2.0 * e_all
-        )
-        if cert.safe:
-            n_chords += 1
-            worst = max(worst, e_env)
-            continue
-        if depth < max_split and e_env > 0.0:
-            # the allowance may be what failed: halving a chord quarters it
-            m = 0.5 * (a + b)
-            stack.append((m, b, *dev(m, b), depth + 1))
-            stack.append((a, m, *dev(a, m), depth + 1))
-            continue
-        return Certificate(False, n_chords, worst, float(a), cert.reason, float(b))
-    return Certificate(True, n_chords, worst)
+    safe, chords, worst, f0, f1, reason = robot.collision_env(grid).certify_bspline(
+        np.ascontiguousarray(path.control, dtype=np.float64),
+        float(path.length),
+        float(clearance),
+        float(self_margin),
+        float(max_deviation),
+        int(max_split),
+    )
+    if safe:
+        return Certificate(True, int(chords), float(worst))
+    return Certificate(False, int(chords), float(worst), f0, str(reason), f1)
 
 
 def _interpolating_control(P: np.ndarray) -> np.ndarray:
@@ -435,8 +387,6 @@ def smooth(
         The QP solver failed, or nothing certified and ``fallback`` is off;
         ``partial`` holds the input waypoints.
     """
-    import clarabel
-
     t_start = time.perf_counter()
     Q = np.asarray(getattr(joint_path, "q", joint_path), dtype=np.float64)
     if Q.ndim != 2 or Q.shape[1] != robot.nq or len(Q) < 2 or not np.isfinite(Q).all():
@@ -509,21 +459,15 @@ def smooth(
     cert = Certificate(False, 0, 0.0, reason="not certified")
 
     # --- the QP pieces that do not change between iterations
-    E1 = _energy_matrix(n) / current.h**3
     free = np.arange(3, n)  # control points C_3..C_{n-1}
     nf = len(free)
     lin = _Linearizer(robot, world, cap=delta + activation + 1e-9)
     radius = float(trust_region)
-    settings = clarabel.DefaultSettings()
-    settings.verbose = False
     if nf == 0:
         max_iterations = 0
 
-    # variable x: joint-major, x[j * nf + k] = C[free[k], j]
-    E_ff = E1[free][:, free]
-    E_fx = E1[free][:, np.r_[0:3, n : n + 3]]
-    Pqp = sp.kron(sp.identity(nq), 2.0 * E_ff, format="csc")
-    Pqp = sp.triu(Pqp, format="csc")
+    lo_q = np.ascontiguousarray(robot.lower, dtype=np.float64)
+    hi_q = np.ascontiguousarray(robot.upper, dtype=np.float64)
 
     # constraint samples s_j (span i, local u); certificate failures add more
     us = (np.arange(samples_per_span) + 0.5) / samples_per_span
@@ -555,9 +499,6 @@ def smooth(
     # configurations allow (a goal can sit closer than that to an obstacle)
     ends = lin(np.array([Q[0], Q[-1]]))[0].min()
     accept_at = delta + max(0.0, min(0.5 * margin, 0.5 * (ends - delta)))
-    fixed_rows = np.r_[0:3, n : n + 3]
-    qlin = (2.0 * (E_fx @ iterate.control[fixed_rows])).T.ravel()
-    eye = sp.identity(nq * nf, format="csc")
     budget = max_iterations
     for _round in range(max_rounds):
         while info.iterations < budget:
@@ -572,54 +513,31 @@ def smooth(
             # an ℓ1-penalised slack asking for Δ + margin
             soft = v < accept_at
             target = np.where(soft, delta + margin, np.minimum(delta + margin, v))
-            # g·θ(s) ≥ target − v + g·θ_k(s); θ(s) = Σ_free B C_free + Σ_fixed B C_fixed
-            Bt, fr = S["B"][t_lp], S["free"][t_lp]
-            W = np.where(fr, Bt, 0.0)  # (m, 4)
-            Cfix = np.where(fr[..., None], 0.0, iterate.control[S["ci"][t_lp]])  # (m, 4, nq)
-            const = np.einsum("mk,mkj,mj->m", Bt, Cfix, G)
-            rhs = target - v + np.einsum("mj,mj->m", G, Qs[t_lp]) - const
-            rows = np.broadcast_to(np.arange(m_lin)[:, None, None], (m_lin, 4, nq))
-            cols = np.arange(nq)[None, None, :] * nf + S["fidx"][t_lp][:, :, None]
-            coef = -(W[:, :, None] * G[:, None, :])
-            keep = np.broadcast_to(fr[:, :, None], coef.shape)
-            ns = int(soft.sum())
-            nx = nq * nf
-            slack_rows = np.flatnonzero(soft)
-            A_lin = sp.csc_matrix(
-                (
-                    np.r_[coef[keep], -np.ones(ns)],
-                    (np.r_[rows[keep], slack_rows], np.r_[cols[keep], nx + np.arange(ns)]),
-                ),
-                shape=(m_lin, nx + ns),
-            )
-            x0 = iterate.control[free].T.ravel()
-            lo = np.maximum(lower[free].T.ravel(), x0 - radius)
-            hi = np.minimum(upper[free].T.ravel(), x0 + radius)
-            eye_x = sp.hstack([eye, sp.csc_matrix((nx, ns))], format="csc")
-            neg_s = sp.hstack([sp.csc_matrix((ns, nx)), -sp.identity(ns)], format="csc")
-            A = sp.vstack([A_lin, eye_x, -eye_x, neg_s], format="csc")
-            b = np.concatenate([-rhs, hi, -lo, np.zeros(ns)])
-            P = sp.block_diag([Pqp, sp.csc_matrix((ns, ns))], format="csc")
-            qv = np.r_[qlin, np.full(ns, slack_weight)]
+            # g·θ(s) ≥ target − v + g·θ_k(s), assembled and solved in the core
+            rhs = target - v + np.einsum("mj,mj->m", G, Qs[t_lp])
             t0 = time.perf_counter()
-            solver = clarabel.DefaultSolver(
-                P, qv, A, b, [clarabel.NonnegativeConeT(len(b))], settings
+            status, Cn, _, _ = _core.bspline_step_qp(
+                iterate.control,
+                L,
+                S["s"][t_lp],
+                np.ascontiguousarray(G),
+                rhs,
+                soft,
+                lo_q,
+                hi_q,
+                radius,
+                slack_weight,
             )
-            sol = solver.solve()
             info.qp_time += time.perf_counter() - t0
             info.iterations += 1
-            status = str(sol.status)
             record: dict[str, Any] = {"status": status, "radius": radius, "constraints": m_lin}
             info.history.append(record)
-            if "Solved" not in status:
+            if status not in ("Solved", "AlmostSolved"):
                 radius /= 2
                 if radius < min_trust_region:
                     break
                 continue
-            Cn = iterate.control.copy()
-            Cn[free] = np.asarray(sol.x)[:nx].reshape(nq, nf).T
-            Cn = np.clip(Cn, lower, upper)
-            cand = BSplinePath(Cn, L)
+            cand = BSplinePath(np.asarray(Cn), L)
             e_new, e_old = cand.energy(), iterate.energy()
             record["energy"] = e_new
             Qc, vc, gc = linearize(cand)

@@ -12,6 +12,7 @@ pub mod check;
 pub mod kinematics;
 pub mod model;
 pub mod rrt;
+pub mod smooth;
 pub mod world;
 
 pub use certify::{certify_segment, Certificate, CertifyOptions, Failure};

@@ -22,6 +22,7 @@ use crate::arm::check::{Env, Margins, Scratch, Verdict};
 use crate::arm::kinematics::{Joint, JointKind, Kinematics};
 use crate::arm::model::{Link, RobotModel};
 use crate::arm::rrt::{rrt_connect, PlanOptions, PlanStatus};
+use crate::arm::smooth::{certify_curve, CurveOptions, Spline};
 use crate::arm::world::{Geometry, Obstacle, World, GRID};
 
 /// A geometry as it crosses the seam.
@@ -961,6 +962,57 @@ impl CoreEnv {
         stats.set_item("search_s", plan.search_s)?;
         stats.set_item("simplify_s", plan.simplify_s)?;
         Ok((status, path, stats))
+    }
+
+    /// Certify every point of the uniform cubic B-spline with control points
+    /// `control` (n + 3, nq) over s ∈ [0, `length`] by a chord cover
+    /// (`crate::arm::smooth::certify_curve`), chords in parallel:
+    /// `(safe, chords, max_deviation, failed_at, failed_end, reason)`.
+    #[pyo3(signature = (control, length, clearance=0.0, self_clearance=0.0, max_deviation=0.003, max_split=4, min_step=1e-4, max_evaluations=20000, band=0.01))]
+    #[allow(clippy::too_many_arguments, clippy::type_complexity)]
+    fn certify_bspline(
+        &self,
+        py: Python<'_>,
+        control: PyReadonlyArray2<'_, f64>,
+        length: f64,
+        clearance: f64,
+        self_clearance: f64,
+        max_deviation: f64,
+        max_split: u32,
+        min_step: f64,
+        max_evaluations: usize,
+        band: f64,
+    ) -> PyResult<(bool, usize, f64, Option<f64>, Option<f64>, &'static str)> {
+        let nq = self.inner.robot.nq();
+        let c: Vec<f64> = qrows(py, &control, nq, "control")?.concat();
+        let m = margins(py, clearance, self_clearance)?;
+        let o = CurveOptions {
+            max_deviation,
+            max_split,
+            segment: options(py, min_step, max_evaluations, band)?,
+        };
+        let env = self.inner.clone();
+        let cert = detached(py, move || {
+            let sp = Spline::new(&c, nq, length)?;
+            certify_curve(&env, &sp, &m, &o)
+        })?
+        .map_err(|e| to_py_err(py, e))?;
+        let (a, b, why) = match cert.failed {
+            None => (None, None, "certified"),
+            Some((a, b, f)) => (
+                Some(a),
+                Some(b),
+                match f {
+                    None => "failed",
+                    Some(Failure::Limits) => "joint limits",
+                    Some(Failure::Collision { .. }) => "collision",
+                    Some(Failure::SelfCollision { .. }) => "self-collision",
+                    Some(Failure::MinStep) => "min-step",
+                    Some(Failure::MaxEvaluations) => "max-evaluations",
+                },
+            ),
+        };
+        Ok((cert.safe, cert.chords, cert.max_deviation, a, b, why))
     }
 
     /// Certify many segments `qa[k] → qb[k]` (rayon): (safe (N,), evaluations (N,)).

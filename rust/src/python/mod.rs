@@ -15,6 +15,7 @@ use pyo3::prelude::*;
 use rayon::prelude::*;
 
 mod arm;
+mod smooth;
 
 use crate::certify::{certify_path, line_of_sight_world, rounding_margin, Certifier};
 use crate::clearance::{point_clearance, segment_clearance};
@@ -943,6 +944,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<arm::CoreRobot>()?;
     m.add_class::<arm::CoreEnv>()?;
     m.add_function(wrap_pyfunction!(edt, m)?)?;
+    m.add_function(wrap_pyfunction!(smooth::bspline_step_qp, m)?)?;
     m.add_function(wrap_pyfunction!(num_threads, m)?)?;
     m.add_function(wrap_pyfunction!(hevc_default_weights, m)?)?;
     m.add_function(wrap_pyfunction!(rasterize_scene, m)?)?;
