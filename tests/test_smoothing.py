@@ -207,3 +207,145 @@ def test_bad_options(setup, kwargs, match):
     robot, grid, paths = setup
     with pytest.raises(ValueError, match=match):
         ho.smooth(robot, paths[0], grid, DELTA, **kwargs)
+
+
+# --------------------------------------------------------------------------
+# the core's step QP and curve certificate against the Python code they replaced
+
+
+def _reference_step_qp(control, length, s, grads, rhs, soft, lower, upper, radius, w):
+    """The step QP assembled with scipy and solved by Python clarabel, as
+    smoothing.py did before the core took it over."""
+    import clarabel
+    import scipy.sparse as sps
+
+    C = np.asarray(control, float)
+    nc, nq = C.shape
+    n = nc - 3
+    h = length / n
+    free = np.arange(3, n)
+    nf = len(free)
+    E1 = smoothing._energy_matrix(n) / h**3
+    E_ff, E_fx = E1[free][:, free], E1[free][:, np.r_[0:3, n : n + 3]]
+    Pqp = sps.triu(sps.kron(sps.identity(nq), 2.0 * E_ff, format="csc"), format="csc")
+    qlin = (2.0 * (E_fx @ C[np.r_[0:3, n : n + 3]])).T.ravel()
+    x = np.clip(s / h, 0.0, n - 1e-12)
+    i = np.floor(x).astype(np.int64)
+    B = smoothing._basis(x - i, 0)
+    ci = i[:, None] + np.arange(4)[None]
+    fr = (ci >= 3) & (ci < n)
+    fidx = np.where(fr, ci - 3, 0)
+    m = len(s)
+    const = np.einsum("mk,mkj,mj->m", B, np.where(fr[..., None], 0.0, C[ci]), grads)
+    rows = np.broadcast_to(np.arange(m)[:, None, None], (m, 4, nq))
+    cols = np.arange(nq)[None, None, :] * nf + fidx[:, :, None]
+    coef = -(np.where(fr, B, 0.0)[:, :, None] * grads[:, None, :])
+    keep = np.broadcast_to(fr[:, :, None], coef.shape)
+    ns, nx = int(soft.sum()), nq * nf
+    A_lin = sps.csc_matrix(
+        (
+            np.r_[coef[keep], -np.ones(ns)],
+            (np.r_[rows[keep], np.flatnonzero(soft)], np.r_[cols[keep], nx + np.arange(ns)]),
+        ),
+        shape=(m, nx + ns),
+    )
+    x0 = C[free].T.ravel()
+    lo = np.maximum(np.repeat(lower, nf), x0 - radius)
+    hi = np.minimum(np.repeat(upper, nf), x0 + radius)
+    eye_x = sps.hstack([sps.identity(nx), sps.csc_matrix((nx, ns))], format="csc")
+    neg_s = sps.hstack([sps.csc_matrix((ns, nx)), -sps.identity(ns)], format="csc")
+    A = sps.vstack([A_lin, eye_x, -eye_x, neg_s], format="csc")
+    b = np.concatenate([-(rhs - const), hi, -lo, np.zeros(ns)])
+    P = sps.block_diag([Pqp, sps.csc_matrix((ns, ns))], format="csc")
+    qv = np.r_[qlin, np.full(ns, w)]
+    st = clarabel.DefaultSettings()
+    st.verbose = False
+    st.iterative_refinement_enable = False  # as the core solves it
+    sol = clarabel.DefaultSolver(P, qv, A, b, [clarabel.NonnegativeConeT(len(b))], st).solve()
+    xs = np.asarray(sol.x)
+    obj = 0.5 * xs @ (P + sps.triu(P, 1).T) @ xs + qv @ xs
+    Cn = C.copy()
+    Cn[free] = xs[:nx].reshape(nq, nf).T
+    return str(sol.status), np.clip(Cn, lower, upper), xs, obj
+
+
+def test_core_step_qp_matches_python_clarabel(setup, monkeypatch):
+    """Every step QP of a smoothing run, solved by the core (clarabel crate)
+    and by Python clarabel on the scipy assembly the module used before:
+    same status, same solution, same objective."""
+    from hevc_otpa import _core
+
+    robot, grid, paths = setup
+    calls = []
+    real = _core.bspline_step_qp
+
+    def spy(*a):
+        out = real(*a)
+        calls.append(([np.array(x) if isinstance(x, np.ndarray) else x for x in a], out))
+        return out
+
+    monkeypatch.setattr(_core, "bspline_step_qp", spy)
+    ho.smooth(robot, paths[0], grid, DELTA)
+    assert len(calls) >= 2 and any(a[5].any() or len(a[2]) for a, _ in calls)
+    for args, (status, Cn, x, _) in calls:
+        ref_status, ref_C, ref_x, ref_obj = _reference_step_qp(*args)
+        assert status == ref_status
+        np.testing.assert_allclose(np.asarray(Cn), ref_C, atol=1e-6)
+        np.testing.assert_allclose(np.asarray(x), ref_x, atol=1e-6)
+
+
+def _reference_certify(robot, path, world, clearance, max_deviation=0.003, max_split=4):
+    """The chord cover in Python (the implementation the core replaced):
+    chords grown span by span, certified in order by Robot.certify_segment."""
+    rho = robot.motion_bounds()
+    if not (
+        np.all(path.control >= robot.lower - 1e-12) and np.all(path.control <= robot.upper + 1e-12)
+    ):
+        return False, 0
+    bp = path.breakpoints
+
+    def dev(s0, s1):
+        return float((rho @ ((s1 - s0) ** 2 / 8.0 * path.second_derivative_bound(s0, s1))).max())
+
+    pieces, k, n = [], 0, path.n_spans
+    while k < n:
+        s0, e = bp[k], dev(bp[k], bp[k + 1])
+        if e > max_deviation:
+            sub = np.linspace(s0, bp[k + 1], int(math.ceil(math.sqrt(e / max_deviation))) + 1)
+            pieces += [(a, b, dev(a, b)) for a, b in zip(sub[:-1], sub[1:], strict=True)]
+            k += 1
+            continue
+        j, best = k + 1, e
+        while j < n and (c := dev(s0, bp[j + 1])) <= max_deviation:
+            best, j = c, j + 1
+        pieces.append((s0, bp[j], best))
+        k = j
+    stack, chords = [(a, b, e, 0) for a, b, e in reversed(pieces)], 0
+    while stack:
+        a, b, e, depth = stack.pop()
+        qa, qb = path(np.array([a, b]))
+        if robot.certify_segment(qa, qb, world, clearance + e, self_margin=2.0 * e).safe:
+            chords += 1
+        elif depth < max_split and e > 0.0:
+            m = 0.5 * (a + b)
+            stack += [(m, b, dev(m, b), depth + 1), (a, m, dev(a, m), depth + 1)]
+        else:
+            return False, chords
+    return True, chords
+
+
+def test_core_curve_certificate_matches_the_python_chord_cover(setup):
+    """certify_path (the core, chords in parallel) gives the verdict and the
+    chord count of the sequential Python chord cover, on smoothed curves at Δ
+    values around what they have."""
+    robot, grid, paths = setup
+    for jp in paths[:2]:
+        path, _ = ho.smooth(robot, jp, grid, DELTA)
+        worst = _dense_clearance(robot, grid, path)
+        for d in (0.0, DELTA, worst - 0.004, worst + 0.002):
+            d = max(0.0, d)
+            cert = smoothing.certify_path(robot, path, grid, d)
+            safe, chords = _reference_certify(robot, path, grid, d)
+            assert cert.safe == safe, d
+            if safe:
+                assert cert.chords == chords

@@ -81,6 +81,18 @@ class CoreGrid:
 
 def edt(occupied: npt.NDArray[np.bool_], sampling: list[float]) -> npt.NDArray[np.float64]: ...
 def num_threads() -> int: ...
+def bspline_step_qp(
+    control: npt.NDArray[np.float64],
+    length: float,
+    s: npt.NDArray[np.float64],
+    grads: npt.NDArray[np.float64],
+    rhs: npt.NDArray[np.float64],
+    soft: npt.NDArray[np.bool_],
+    lower: npt.NDArray[np.float64],
+    upper: npt.NDArray[np.float64],
+    radius: float,
+    slack_weight: float,
+) -> tuple[str, npt.NDArray[np.float64], npt.NDArray[np.float64], int]: ...
 def hevc_default_weights() -> tuple[float, float, float, float, float]: ...
 def rasterize_scene(
     shape: list[int],
@@ -215,3 +227,15 @@ class CoreEnv:
         max_evaluations: int = 20000,
         band: float = 0.01,
     ) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.uint64]]: ...
+    def certify_bspline(
+        self,
+        control: npt.NDArray[np.float64],
+        length: float,
+        clearance: float = 0.0,
+        self_clearance: float = 0.0,
+        max_deviation: float = 0.003,
+        max_split: int = 4,
+        min_step: float = 1e-4,
+        max_evaluations: int = 20000,
+        band: float = 0.01,
+    ) -> tuple[bool, int, float, float | None, float | None, str]: ...

@@ -341,11 +341,15 @@ pub fn assemble_step(qp: &StepQp<'_>) -> Result<QpData> {
     })
 }
 
-/// Solves the step QP with Clarabel (its default settings, quiet).
+/// Solves the step QP with Clarabel: its default settings, quiet, without
+/// iterative refinement of the KKT solves (a quarter of the time on these
+/// problems; the step is a proposal that is clipped, checked and certified,
+/// and agrees with the refined solution to ~1e-4 rad).
 pub fn solve_step(qp: &StepQp<'_>) -> Result<StepSolution> {
     let d = assemble_step(qp)?;
     let settings = DefaultSettingsBuilder::default()
         .verbose(false)
+        .iterative_refinement_enable(false)
         .build()
         .map_err(|e| invalid(format!("clarabel settings: {e}")))?;
     let cones = [NonnegativeConeT(d.b.len())];
