@@ -10,7 +10,8 @@ Representation
     property, control points inside the joint limits keep the whole curve
     inside them.
 
-QP (one per SQP iteration, Clarabel, sparse)
+QP (one per SQP iteration; assembled and solved by the core with the
+clarabel crate, ``_core.bspline_step_qp``, see rust/src/arm/smooth.rs)
     minimise ∫‖θ''(s)‖² ds (exact: θ'' is piecewise linear in s)
     subject to the fixed end points, joint-limit and trust-region bounds on
     the control points, and, at sample points s_j of every span and every
@@ -28,9 +29,11 @@ Certification (never sampled)
     curve deviates from the chord by at most h²/8 · max|θ_j''| per joint
     (θ'' is piecewise linear, so its maximum is at the breakpoints); a
     point of link i moves at most Σ_j ρ_ij δ_j for joint deviations δ (ρ:
-    :meth:`Robot.motion_bounds`). Each chord is certified with
-    :meth:`Robot.certify_segment` at Δ + that bound (self-collision at
-    twice it), so every point of the curve is Δ-safe. A failing chord is
+    :meth:`Robot.motion_bounds`). Each chord is certified by the core's
+    segment certificate (what :meth:`Robot.certify_segment` runs) at Δ + that
+    bound (self-collision at twice it), so every point of the curve is
+    Δ-safe; the cover and its certificates run in the core, chords in
+    parallel (``CoreEnv.certify_bspline``). A failing chord is
     halved (the allowance shrinks 4×) before the curve is declared unsafe.
 
 A round's result that does not certify adds constraint samples along the
