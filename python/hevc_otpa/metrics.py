@@ -41,6 +41,7 @@ __all__ = [
     "mean_curvature",
     "mechanical_energy",
     "path_length",
+    "path_summary",
     "precision_error",
     "resample",
     "tracking_error",
@@ -99,6 +100,48 @@ def curvature_profile(path) -> tuple[np.ndarray, np.ndarray]:
     w[1:] += seg / 2
     theta = np.r_[0.0, turn_angles(p), 0.0]
     return theta / w, w
+
+
+def path_summary(path) -> tuple[float, float, float]:
+    """``(path_length, turn_total, curvature_var)`` of a (K, d) polyline in
+    one pass (what every :class:`~hevc_otpa.PlanResult` reports): the same
+    values as the three functions, with plain norms where no square can
+    overflow or underflow and the scaled ones otherwise."""
+    p = np.asarray(path, dtype=np.float64)
+    if len(p) < 2:
+        return 0.0, 0.0, 0.0
+    d = np.diff(p, axis=0)
+    big = np.abs(d).max(axis=1)
+    nz = big[big > 0]
+    if nz.size and nz.min() > 1e-150 and nz.max() < 1e150:
+        seg = np.sqrt(np.einsum("ij,ij->i", d, d))
+    else:
+        seg = _norms(d)
+    length = float(seg.sum())
+    keep = seg > 0
+    if not keep.all():
+        d, seg, big = d[keep], seg[keep], big[keep]
+    if len(seg) < 1:
+        return length, 0.0, 0.0
+    if len(seg) >= 2:
+        # unit directions as turn_angles computes them (max-scaled first)
+        a = d / big[:, None]
+        a /= np.linalg.norm(a, axis=1, keepdims=True)
+        theta = np.arccos(np.clip(np.einsum("ij,ij->i", a[:-1], a[1:]), -1.0, 1.0))
+    else:
+        theta = np.zeros(0)
+    w = np.zeros(len(seg) + 1)
+    w[:-1] += seg / 2
+    w[1:] += seg / 2
+    th = np.r_[0.0, theta, 0.0]
+    k = th / w
+    total = w.sum()
+    if total > 0:
+        mean = (k * w).sum() / total
+        var = float((w * (k - mean) ** 2).sum() / total)
+    else:
+        var = 0.0
+    return length, float(theta.sum()), var
 
 
 def mean_curvature(path) -> float:

@@ -92,9 +92,10 @@ class PlanResult:
                 f"near it keep Δ = {clearance} m exactly"
             )
         path, lower = out
+        length, turn_total, curvature_var = metrics.path_summary(path)
         return cls(
             path=path,
-            length=metrics.path_length(path),
+            length=length,
             nodes_expanded=int(nodes_expanded),
             runtime_s=float(runtime_s),
             min_clearance=float(lower),
@@ -102,7 +103,7 @@ class PlanResult:
             clearance=float(clearance),
             nodes_generated=int(nodes_generated),
             los_checks=int(los_checks),
-            turn_total=metrics.turn_total(path),
-            curvature_var=metrics.curvature_var(path),
+            turn_total=turn_total,
+            curvature_var=curvature_var,
             extra={} if extra is None else extra,
         )
