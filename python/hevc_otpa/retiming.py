@@ -389,12 +389,44 @@ class PolylinePath(_abstract_path_class()):  # type: ignore[misc]
 # --------------------------------------------------------------------------
 
 
-def _rnea_series(model: Any, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+def _rnea_loop(model: Any, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+    """RNEA sample by sample (``pin.rnea`` in a Python loop): the reference."""
     data = model.createData()
     rnea = pin.rnea
     return np.array([rnea(model, data, q[k], qd[k], qdd[k]) for k in range(q.shape[0])]).reshape(
         q.shape
     )
+
+
+class _Rnea:
+    """Pinocchio's RNEA on a batch of samples: ``pin.rneaInParallel`` on one
+    thread (the same C++ ``rnea`` per column, so the same torques as
+    :func:`_rnea_loop` bit for bit, without a Python call per sample).
+
+    Note: pinocchio sets OpenMP's default thread count to the ``num_threads``
+    it is given (1) for the rest of the process. Falls back to the loop when
+    the binding is missing (pinocchio built without OpenMP)."""
+
+    def __init__(self, model: Any):
+        self.model = model
+        fn = getattr(pin, "rneaInParallel", None)
+        self._fn = fn
+        self._pool = None if fn is None else pin.ModelPool(model, 1)
+
+    def __call__(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        q = np.asarray(q, dtype=np.float64)
+        n = q.shape[0]
+        if self._fn is None or n == 0:
+            return _rnea_loop(self.model, q, qd, qdd)
+        out = self._fn(1, self._pool, q.T, np.asarray(qd, float).T, np.asarray(qdd, float).T)
+        return np.asarray(out).reshape(-1, n).T.reshape(n, -1)
+
+
+def _rnea_series(
+    model: Any, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, rnea: _Rnea | None = None
+) -> np.ndarray:
+    """``RNEA(q[k], qd[k], qdd[k])`` for every sample k, (N, nv)."""
+    return (rnea or _Rnea(model))(q, qd, qdd).reshape(q.shape)
 
 
 def limit_ratios(
@@ -418,6 +450,40 @@ def _knots(path: Any) -> np.ndarray | None:
     return path_knots(path)
 
 
+class _SpanTaylor:
+    """``q'``, ``q''``, ``q⁽³⁾`` of a path that is a cubic between its
+    :func:`path_knots` (every path class of this package, toppra's splines),
+    from each span's Taylor expansion about its midpoint (``path(·, 1)``,
+    ``path(·, 2)`` and :func:`path_third_derivative` there, computed once):
+    equal to the path's own evaluation up to rounding, at a fraction of the
+    cost for many points. At a knot, the right-hand span."""
+
+    def __init__(self, path: Any, knots: np.ndarray):
+        s0, s1 = (float(x) for x in path.path_interval)
+        k = np.unique(np.clip(np.concatenate(([s0], knots, [s1])), s0, s1))
+        self.knots = k
+        self.mid = 0.5 * (k[:-1] + k[1:])
+        m = self.mid.size
+        self.d1 = np.asarray(path(self.mid, 1), dtype=np.float64).reshape(m, -1)
+        self.d2 = np.asarray(path(self.mid, 2), dtype=np.float64).reshape(m, -1)
+        self.d3 = path_third_derivative(path, self.mid)
+
+    @classmethod
+    def of(cls, path: Any) -> _SpanTaylor | None:
+        knots = path_knots(path)
+        return None if knots is None else cls(path, knots)
+
+    def __call__(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        flat = np.asarray(s, dtype=np.float64).reshape(-1)
+        i = np.searchsorted(self.knots, flat, side="right") - 1
+        np.clip(i, 0, self.mid.size - 1, out=i)
+        ds = (flat - self.mid[i])[:, None]
+        d3 = self.d3[i]
+        d2 = self.d2[i] + ds * d3
+        d1 = self.d1[i] + ds * (self.d2[i] + 0.5 * ds * d3)
+        return d1, d2, d3
+
+
 def _quadratic_peak(f: np.ndarray) -> np.ndarray:
     """max |f| over [-1, 1] of the quadratics with values ``f[0], f[1], f[2]``
     at -1, 0, 1 (arrays of any matching shape)."""
@@ -433,7 +499,7 @@ def _quadratic_peak(f: np.ndarray) -> np.ndarray:
 
 
 def continuous_peaks(
-    path: Any, scaling: TimeScaling, sample_s: np.ndarray
+    path: Any, scaling: TimeScaling, sample_s: np.ndarray, *, _table: _SpanTaylor | None = None
 ) -> tuple[np.ndarray, np.ndarray] | None:
     """Per-joint peaks of ``|q̇|`` and ``|q̈|`` over the whole motion, between
     the samples too (rad/s, rad/s²), or None for a path of unknown structure.
@@ -448,11 +514,12 @@ def continuous_peaks(
     parameters; ``q⃛ = dq̈/ds · ṡ``), within ~1e-4 relative of the true peak.
     """
     if isinstance(scaling, SmoothedTimeScaling):  # a jerk-limited timing
-        pk = smooth_peaks(path, scaling, scaling.time_at(sample_s))
+        pk = smooth_peaks(path, scaling, scaling.time_at(sample_s), _table=_table)
         return None if pk is None else (pk[0], pk[1])
-    knots = _knots(path)
-    if knots is None:
+    table = _SpanTaylor.of(path) if _table is None else _table
+    if table is None:
         return None
+    knots = table.knots
     gp = scaling.gridpoints
     inner = knots[(knots > gp[0]) & (knots < gp[-1])]
     cuts = np.unique(np.concatenate([gp, inner, np.clip(sample_s, gp[0], gp[-1])]))
@@ -463,8 +530,8 @@ def continuous_peaks(
     u, v0, s0 = scaling.accelerations[idx], scaling.velocities[idx], gp[idx]
     n = sa.size
     pts = np.concatenate([sa, sm, sb_in])
-    d1 = np.asarray(path(pts, 1), dtype=np.float64).reshape(3, n, -1)
-    d2 = np.asarray(path(pts, 2), dtype=np.float64).reshape(3, n, -1)
+    d1, d2, _ = table(pts)
+    d1, d2 = d1.reshape(3, n, -1), d2.reshape(3, n, -1)
     sd2 = np.maximum(v0 * v0 + 2.0 * u * (pts.reshape(3, n) - s0), 0.0)
     acc = d2 * sd2[..., None] + d1 * u[None, :, None]
     # |q̇| ≤ max(|q̇_a|, |q̇_b|) + h²/8 · max|q⃛| (q̇ is C² on the piece), with
@@ -519,7 +586,11 @@ def _bernstein_matrix() -> tuple[np.ndarray, np.ndarray]:
 
 
 def smooth_peaks(
-    path: Any, scaling: SmoothedTimeScaling, times: np.ndarray | None = None
+    path: Any,
+    scaling: SmoothedTimeScaling,
+    times: np.ndarray | None = None,
+    *,
+    _table: _SpanTaylor | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """Per-joint upper bounds of ``|q̇|``, ``|q̈|``, ``|q⃛|`` over the whole
     motion of a jerk-limited timing, between the samples too (rad/s, rad/s²,
@@ -535,12 +606,11 @@ def smooth_peaks(
     peak, up to rounding; above it by at most ~h²/8·|p''| for a piece of
     length h — under 1e-4 relative at 1 kHz in the tests).
     """
-    knots = path_knots(path)
-    if knots is None:
+    table = _SpanTaylor.of(path) if _table is None else _table
+    if table is None:
         return None
     D = scaling.duration
-    s0, s1 = (float(x) for x in path.path_interval)
-    inner = knots[(knots > s0) & (knots < s1)]
+    inner = table.knots[1:-1]  # the path knots strictly inside the interval
     cuts = [scaling.knots, scaling.time_at(inner), [0.0, D]]
     if times is not None:
         cuts.append(np.asarray(times, dtype=np.float64).reshape(-1))
@@ -549,19 +619,18 @@ def smooth_peaks(
     c[-1] = D
     ta, tb = c[:-1], c[1:]
     x, M = _bernstein_matrix()
-    tn = (0.5 * (ta + tb))[:, None] + (0.5 * (tb - ta))[:, None] * x[None, :]  # (n, 9)
-    n, k = tn.shape
-    s, sd, sdd, sddd = (a.reshape(-1) for a in scaling.derivatives(tn))
-    d1 = np.asarray(path(s, 1), dtype=np.float64).reshape(n * k, -1)
-    d2 = np.asarray(path(s, 2), dtype=np.float64).reshape(n * k, -1)
-    d3 = path_third_derivative(path, s)
-    vel = d1 * sd[:, None]
-    acc = d2 * (sd * sd)[:, None] + d1 * sdd[:, None]
-    jerk = d3 * (sd**3)[:, None] + 3.0 * d2 * (sd * sdd)[:, None] + d1 * sddd[:, None]
+    n, k = ta.size, x.size
+    # nodes first: row j of the (k, n) grid is node x_j of every piece
+    tn = (0.5 * (ta + tb))[None, :] + (0.5 * (tb - ta))[None, :] * x[:, None]
+    s, sd, sdd, sddd = scaling.derivatives(tn.reshape(-1))
+    d1, d2, d3 = table(s)
+    sd_, sdd_ = sd[:, None], sdd[:, None]
+    vel = d1 * sd_
+    acc = d2 * (sd_ * sd_) + d1 * sdd_
+    jerk = d3 * (sd_ * sd_ * sd_) + 3.0 * d2 * (sd_ * sdd_) + d1 * sddd[:, None]
     out = []
     for v in (vel, acc, jerk):
-        nodes_first = v.reshape(n, k, -1).transpose(1, 0, 2).reshape(k, -1)
-        b = M @ nodes_first  # Bernstein coefficients, (splits·9, n·nq)
+        b = M @ v.reshape(k, -1)  # Bernstein coefficients, (splits·9, n·nq)
         peak = np.maximum(b.max(axis=0), -b.min(axis=0))
         out.append(peak.reshape(n, -1).max(axis=0))
     return out[0], out[1], out[2]
@@ -586,7 +655,12 @@ _PIECE_SAMPLES = 4
 
 
 def _fit_window(
-    path: Any, base: TimeScaling, jerk: np.ndarray, tol: float, rate: float
+    path: Any,
+    base: TimeScaling,
+    jerk: np.ndarray,
+    tol: float,
+    rate: float,
+    table: _SpanTaylor | None = None,
 ) -> tuple[SmoothedTimeScaling, np.ndarray, tuple | None]:
     """The shortest filter (found by lengthening from :func:`_window_estimate`
     by the measured jerk excess) whose :func:`smooth_peaks` jerk bound is
@@ -594,12 +668,14 @@ def _fit_window(
     ``q⁽³⁾ṡ³ + 3q''ṡs̈`` terms dominate), the last one tried.
 
     Returns the scaling, its 1/rate sample times and its peaks."""
+    if table is None:
+        table = _SpanTaylor.of(path)
     w = _window_estimate(path, base, jerk)
     prev = math.inf
     for _ in range(_WINDOW_ROUNDS):
         sc = SmoothedTimeScaling(base, w)
         t = _sample_times(sc.duration, rate)
-        pk = smooth_peaks(path, sc, t[::_PIECE_SAMPLES])
+        pk = None if table is None else smooth_peaks(path, sc, t[::_PIECE_SAMPLES], _table=table)
         if pk is not None:
             jpk = pk[2]
         else:  # unknown path structure: the samples decide
@@ -753,6 +829,139 @@ def _toppra_solve(
     return np.maximum(np.asarray(sd, dtype=np.float64), 0.0), inst
 
 
+def _fixed_constraint_class() -> Any:
+    from toppra.constraint.linear_constraint import LinearConstraint
+
+    class _Fixed(LinearConstraint):
+        """A canonical linear constraint with precomputed coefficients."""
+
+        def __init__(self, params: tuple, dof: int, identical: bool):
+            super().__init__()
+            self._params = params
+            self.dof = dof
+            self.identical = identical
+
+        def compute_constraint_params(self, path: Any, gridpoints: Any, *a: Any, **k: Any) -> tuple:
+            return self._params
+
+    return _Fixed
+
+
+class _Toppra:
+    """TOPP-RA on a fixed grid, as :func:`_toppra_solve` computes it, faster.
+
+    The same problem (toppra's velocity, interpolated acceleration and
+    interpolated torque constraints, zero friction), the same ``seidel``
+    solver wrapper and the same reachability passes (toppra's
+    ``compute_controllable_sets`` and greedy forward pass, with its
+    safeguards) — so the same path velocities — but the path and its
+    inverse dynamics are evaluated once per grid for all tightening rounds
+    (``c = RNEA(q, 0, 0)``, ``a = RNEA(q, 0, q') − c``,
+    ``b = RNEA(q, q', q'') − c``, batched), the constraint objects are built
+    without toppra's per-joint string formatting, and the passes call the
+    solver wrapper directly. Returns None where toppra would fail; the
+    caller then runs :func:`_toppra_solve` for toppra's own diagnostics.
+    """
+
+    def __init__(self, path: Any, gp: np.ndarray, rnea: _Rnea | None):
+        from toppra.constraint.linear_constraint import canlinear_colloc_to_interpolate
+
+        self._interp = canlinear_colloc_to_interpolate
+        self.path, self.gp = path, gp
+        n = gp.size
+        p = np.asarray(path(gp, 0), dtype=np.float64).reshape(n, -1)
+        ps = np.asarray(path(gp, 1), dtype=np.float64).reshape(n, -1)
+        pss = np.asarray(path(gp, 2), dtype=np.float64).reshape(n, -1)
+        self.dof = dof = ps.shape[1]
+        self.ps = ps
+        self._acc_abc = (ps, pss, np.zeros_like(ps))
+        self._tau_abc = None
+        if rnea is not None:
+            zero = np.zeros_like(ps)
+            c = rnea(p, zero, zero)
+            a = rnea(p, zero, ps) - c
+            b = rnea(p, ps, pss) - c
+            self._tau_abc = (a, b, c + 0.0 * np.sign(ps))  # toppra's zero dry friction
+        self._eye = np.vstack((np.eye(dof), -np.eye(dof)))
+        self._fixed = _fixed_constraint_class()
+
+    def _linear(self, abc: tuple, lim: np.ndarray) -> Any:
+        g = np.concatenate((lim, lim))  # upper limits, then minus the lower ones (-(-lim))
+        params = self._interp(*abc, self._eye, g, None, None, self.gp, identical=True)
+        return self._fixed(params, self.dof, True)
+
+    def solve(self, vel: np.ndarray, acc: np.ndarray, tau: np.ndarray | None) -> np.ndarray | None:
+        from toppra._CythonUtils import _create_velocity_constraint
+        from toppra.constants import MAX_TRIES, SMALL, TINY
+        from toppra.solverwrapper.cy_seidel_solverwrapper import seidelWrapper
+
+        vlim = np.vstack((-np.asarray(vel, float), np.asarray(vel, float))).T
+        _, _, xb = _create_velocity_constraint(self.ps, vlim)
+        xbound = np.array(xb)
+        xbound[:, 0] = xb[:, 1]
+        xbound[:, 1] = -xb[:, 0]
+        cons = [
+            self._fixed((None, None, None, None, None, None, xbound), self.dof, False),
+            self._linear(self._acc_abc, np.asarray(acc, float)),
+        ]
+        if tau is not None:
+            if self._tau_abc is None:
+                return None
+            cons.append(self._linear(self._tau_abc, np.asarray(tau, float)))
+        sw = seidelWrapper(cons, self.path, self.gp, solve_lp1d=True)
+        solve = sw.solve_stagewise_optim
+        N = sw.get_no_stages()
+        nan = math.nan
+        # backward pass: controllable sets (toppra's compute_controllable_sets)
+        K = np.zeros((N + 1, 2))
+        g_up = np.zeros(sw.get_no_vars())
+        g_up[0], g_up[1] = 1e-9, -1.0
+        g_lo = -g_up
+        sw.setup_solver()
+        lo, hi = 0.0, 0.0
+        for i in range(N - 1, -1, -1):
+            x_up = solve(i, None, g_up, nan, nan, lo, hi)[1]
+            x_lo = solve(i, None, g_lo, nan, nan, lo, hi)[1]
+            if x_lo < 0:
+                x_lo = 0.0
+            if math.isnan(x_lo) or math.isnan(x_up):
+                return None
+            K[i, 0], K[i, 1] = lo, hi = x_lo, x_up
+        sw.close_solver()
+        if SMALL < K[0, 0] or K[0, 1] + SMALL < 0.0:  # the start at rest is not controllable
+            return None
+        # forward pass (toppra's compute_parameterization)
+        deltas = sw.get_deltas()
+        xs = np.zeros(N + 1)
+        g_f = np.zeros(sw.get_no_vars())
+        g_f[1] = -1.0
+        x, tries, i = 0.0, 0, 0
+        sw.setup_solver()
+        Kl = K.tolist()
+        while i < N:
+            g_f[0] = -2.0 * deltas[i]
+            k0, k1 = Kl[i + 1]
+            u = nan if math.isnan(x) else solve(i, None, g_f, x, x, k0, k1)[0]
+            if math.isnan(u):
+                if tries < MAX_TRIES:
+                    x = max(x - TINY, 0.999 * x)
+                    xs[i] = x
+                    tries += 1
+                    continue
+                return None
+            tries = 0
+            x_next = x + 2 * deltas[i] * u
+            x_next = max(x_next - TINY, 0.9999 * x_next)
+            x = min(k1, max(k0, x_next))
+            xs[i + 1] = x
+            i += 1
+        sw.close_solver()
+        sd = np.sqrt(xs)
+        if not np.all(np.isfinite(sd)):
+            return None
+        return np.maximum(sd, 0.0)
+
+
 def _failure_index(inst: Any) -> int | None:
     """Grid index where the feasible or controllable set first becomes empty."""
     try:
@@ -770,12 +979,17 @@ def _failure_index(inst: Any) -> int | None:
 
 
 def _gravity_check(
-    model: Any, path: Any, gp: np.ndarray, tau: np.ndarray, joint_names: list[str]
+    model: Any,
+    path: Any,
+    gp: np.ndarray,
+    tau: np.ndarray,
+    joint_names: list[str],
+    rnea: _Rnea | None = None,
 ) -> None:
     """Raise RetimingError('torque') if holding the arm still already exceeds τ_max."""
     q = np.asarray(path(gp, 0), dtype=np.float64).reshape(gp.size, -1)
-    data = model.createData()
-    g = np.array([pin.computeGeneralizedGravity(model, data, qk) for qk in q])
+    zero = np.zeros((q.shape[0], model.nv))
+    g = (rnea or _Rnea(model))(q, zero, zero)  # RNEA(q, 0, 0): the gravity torque
     ratio = np.abs(g) / tau
     if np.any(ratio > 1.0):
         i = int(np.flatnonzero((ratio > 1.0).any(axis=1))[0])
@@ -921,8 +1135,12 @@ def retime(
     gp = _make_gridpoints(gpath, gridpoints)
     model = robot.model
     names = list(robot.joint_names)
+    rnea = _Rnea(model)
     if limits.torque is not None:
-        _gravity_check(model, gpath, gp, limits.torque, names)
+        _gravity_check(model, gpath, gp, limits.torque, names, rnea=rnea)
+    # the path's derivatives span by span (None: a path of unknown structure)
+    table = _SpanTaylor.of(gpath)
+    fast: _Toppra | None = None
 
     jerk = resolve_jerk_limit(robot, jerk_limit)
     eff = {"velocity": limits.velocity.copy(), "acceleration": limits.acceleration.copy()}
@@ -940,9 +1158,14 @@ def retime(
 
     for it in range(max_tighten + 1):
         t0 = time.perf_counter()
-        sd, inst = _toppra_solve(
-            gpath, gp, eff["velocity"], eff["acceleration"], eff.get("torque"), model
-        )
+        if fast is None or fast.gp is not gp:
+            fast = _Toppra(gpath, gp, rnea if limits.torque is not None else None)
+        sd = fast.solve(eff["velocity"], eff["acceleration"], eff.get("torque"))
+        inst = None
+        if sd is None:  # toppra itself, for its diagnostics (the same solution)
+            sd, inst = _toppra_solve(
+                gpath, gp, eff["velocity"], eff["acceleration"], eff.get("torque"), model
+            )
         for _retry in range(2):
             # seidel's 2-variable LP is numerically fragile on some intervals
             # (seen on the last interval of rest-to-rest splines, where the
@@ -984,7 +1207,7 @@ def retime(
             s, sdot, sddot = scaling.evaluate(t)
         else:
             # the jerk-limited timing: TOPP-RA's profile through a box filter
-            scaling, t, jpeaks = _fit_window(gpath, base, jerk, tol, rate)
+            scaling, t, jpeaks = _fit_window(gpath, base, jerk, tol, rate, table=table)
             T = scaling.duration
             s, sdot, sddot, s3 = scaling.derivatives(t)
         p = np.asarray(gpath(s, 0), dtype=np.float64).reshape(t.size, -1)
@@ -996,7 +1219,7 @@ def retime(
         if jerk is not None:
             d3 = path_third_derivative(gpath, s)
             qddd = d3 * (sdot**3)[:, None] + 3.0 * ddp * (sdot * sddot)[:, None] + dp * s3[:, None]
-        tau = _rnea_series(model, q, qd, qdd)
+        tau = _rnea_series(model, q, qd, qdd, rnea)
 
         finite = np.isfinite(q).all() and np.isfinite(qd).all() and np.isfinite(qdd).all()
         if not (finite and np.isfinite(tau).all()):
@@ -1017,7 +1240,7 @@ def retime(
             )
         ratios = limit_ratios(qd, qdd, tau if limits.torque is not None else None, limits)
         if jerk is None:
-            peaks = continuous_peaks(gpath, scaling, s)
+            peaks = continuous_peaks(gpath, scaling, s, _table=table)
         else:
             ratios["jerk"] = np.abs(qddd).max(axis=0) / jerk
             jerk_samples = ratios["jerk"].copy()

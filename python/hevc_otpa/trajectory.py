@@ -183,6 +183,7 @@ class SmoothedTimeScaling:
         self.knots = np.unique(np.concatenate((tt, tt + w)))
         self._knot_s: np.ndarray | None = None
         self._ext: tuple | None = None
+        self._table: tuple | None = None
 
     @property
     def gridpoints(self) -> np.ndarray:
@@ -230,12 +231,54 @@ class SmoothedTimeScaling:
             out += np.where(live, part, 0.0)
         return out
 
+    def _pieces(self) -> tuple[np.ndarray, ...]:
+        """Per piece between consecutive :attr:`knots`: its midpoint and the
+        values ``s_f, ṡ_f, s̈_f, s⃛_f`` there (from the window integral), i.e.
+        the exact Taylor coefficients of the piece's cubic."""
+        if self._table is None:
+            k = self.knots
+            mid = 0.5 * (k[:-1] + k[1:])
+            self._table = (mid, *self.derivatives_reference(mid))
+        return self._table
+
     def derivatives(self, t: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``s_f``, ``ṡ_f``, ``s̈_f``, ``s⃛_f`` at times ``t`` (any shape), s.
 
         At a knot the jerk of the following piece is returned; times outside
-        ``[0, duration]`` hold the end parameter at rest.
+        ``[0, duration]`` hold the end parameter at rest. Evaluated from the
+        cubic of the piece holding ``t`` (its Taylor expansion about the
+        piece's midpoint, computed once by :meth:`derivatives_reference`);
+        equal to :meth:`derivatives_reference` up to rounding.
         """
+        ta = np.asarray(t, dtype=np.float64)
+        flat = ta.reshape(-1)
+        mid, sm, sdm, sddm, s3m = self._pieces()
+        i = np.searchsorted(self.knots, flat, side="right") - 1
+        np.clip(i, 0, mid.size - 1, out=i)
+        dt = flat - mid[i]
+        j = s3m[i]
+        a = sddm[i]
+        v = sdm[i]
+        sdd = a + dt * j
+        sd = v + dt * (a + 0.5 * dt * j)
+        s = sm[i] + dt * (v + dt * (0.5 * a + dt * (j / 6.0)))
+        np.clip(s, self._s0, self._s1, out=s)
+        np.maximum(sd, 0.0, out=sd)
+        start, after = flat <= 0.0, flat >= self.duration
+        s[start], s[after] = self._s0, self._s1
+        sd[start] = 0.0
+        sdd[start] = 0.0
+        rest = (flat < 0.0) | after  # at t = 0 the jerk of the first piece
+        for x in (sd, sdd, j):
+            x[rest] = 0.0
+        shape = ta.shape
+        return s.reshape(shape), sd.reshape(shape), sdd.reshape(shape), j.reshape(shape)
+
+    def derivatives_reference(
+        self, t: Any
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`derivatives` from the definition: the window integral of the
+        base scaling and differences of its values (slower; the reference)."""
         ta = np.asarray(t, dtype=np.float64)
         flat = ta.reshape(-1)
         w = self.window
@@ -263,20 +306,32 @@ class SmoothedTimeScaling:
         """Inverse of ``s_f(t)``: the first time the parameter reaches ``s`` (s).
 
         The cubic piece holding ``s`` is found among the :attr:`knots`, then
-        safeguarded Newton steps (bisection when a step leaves the bracket)
-        converge to rounding.
+        safeguarded Newton steps on that cubic (bisection when a step leaves
+        the bracket) converge to rounding.
         """
         sa = np.clip(np.asarray(s, dtype=np.float64), self._s0, self._s1)
-        flat = sa.reshape(-1)
+        out = np.empty(sa.size)
+        full = sa.reshape(-1)
+        first, last = full <= self._s0, full >= self._s1
+        inner = ~(first | last)
+        # the ends are reached at 0 and at the duration (at rest, where Newton
+        # would converge only linearly): no iteration for them
+        out[first], out[last] = 0.0, self.duration
+        flat = full[inner]
+        mid, sm, sdm, sddm, s3m = self._pieces()
         if self._knot_s is None:
-            self._knot_s = self.evaluate(self.knots)[0]
+            self._knot_s = self.derivatives(self.knots)[0]
         ks = self._knot_s
         i = np.clip(np.searchsorted(ks, flat, side="left") - 1, 0, ks.size - 2)
         lo, hi = self.knots[i].copy(), self.knots[i + 1].copy()
-        x = 0.5 * (lo + hi)
-        for _ in range(30):
-            f, fd, _ = self.evaluate(x)
-            r = f - flat
+        m, c0, c1, c2, c3 = mid[i], sm[i], sdm[i], 0.5 * sddm[i], s3m[i] / 6.0
+        with np.errstate(divide="ignore", invalid="ignore"):  # secant start in the bracket
+            f = (flat - ks[i]) / (ks[i + 1] - ks[i])
+        x = lo + np.where(np.isfinite(f), np.clip(f, 0.0, 1.0), 0.5) * (hi - lo)
+        for _ in range(30 if flat.size else 0):
+            dt = x - m
+            r = c0 + dt * (c1 + dt * (c2 + dt * c3)) - flat
+            fd = c1 + dt * (2.0 * c2 + 3.0 * dt * c3)
             lo = np.where(r < 0, x, lo)
             hi = np.where(r > 0, x, hi)
             with np.errstate(divide="ignore", invalid="ignore"):
@@ -287,9 +342,8 @@ class SmoothedTimeScaling:
             x = xn
             if done.all():
                 break
-        x[flat <= self._s0] = 0.0
-        x[flat >= self._s1] = self.duration  # reached exactly only at the end
-        return x.reshape(sa.shape)
+        out[inner] = x
+        return out.reshape(sa.shape)
 
     def __repr__(self) -> str:
         return (
