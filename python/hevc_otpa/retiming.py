@@ -630,7 +630,13 @@ def smooth_peaks(
     jerk = d3 * (sd_ * sd_ * sd_) + 3.0 * d2 * (sd_ * sdd_) + d1 * sddd[:, None]
     out = []
     for v in (vel, acc, jerk):
-        b = M @ v.reshape(k, -1)  # Bernstein coefficients, (splits·9, n·nq)
+        # Bernstein coefficients, (splits·9, n·nq): M @ v summed column by
+        # column — a 9-term product that BLAS would hand to its threads at
+        # some sizes (15 ms instead of 0.2 ms on a loaded 2-core machine)
+        vk = v.reshape(k, -1)
+        b = M[:, :1] * vk[0]
+        for j in range(1, k):
+            b += M[:, j : j + 1] * vk[j]
         peak = np.maximum(b.max(axis=0), -b.min(axis=0))
         out.append(peak.reshape(n, -1).max(axis=0))
     return out[0], out[1], out[2]
@@ -639,10 +645,23 @@ def smooth_peaks(
 def _window_estimate(path: Any, base: TimeScaling, jerk: np.ndarray) -> float:
     """First guess of the filter length (s): the largest jump of ``q' s̈``
     of the constant-acceleration scaling (at rest: its first and last
-    accelerations) over the jerk limit."""
+    accelerations) over what the jerk limit leaves of it next to the path's
+    own terms ``|3q''ṡs̈| + |q⁽³⁾ṡ³|`` there (the jump's larger side; at
+    most half the limit is set aside for them), so that the first window
+    tried usually holds."""
+    g = base.gridpoints
     du = np.diff(np.concatenate(([0.0], base.accelerations, [0.0])))  # at each gridpoint
-    d1 = np.asarray(path(base.gridpoints, 1), dtype=np.float64).reshape(du.size, -1)
-    w = float(np.max(np.abs(d1 * du[:, None]) / jerk[None, :]))
+    ua = np.abs(np.concatenate(([0.0], base.accelerations)))
+    ub = np.abs(np.concatenate((base.accelerations, [0.0])))
+    n = du.size
+    d1 = np.asarray(path(g, 1), dtype=np.float64).reshape(n, -1)
+    d2 = np.asarray(path(g, 2), dtype=np.float64).reshape(n, -1)
+    d3 = path_third_derivative(path, g)
+    v = base.velocities[:, None]
+    own = 3.0 * np.abs(d2) * v * np.maximum(ua, ub)[:, None] + np.abs(d3) * v**3
+    # at most twice the bare estimate (the terms may not add up at the jump)
+    room = np.maximum(jerk[None, :] - own, 0.5 * jerk[None, :])
+    w = float(np.max(np.abs(d1 * du[:, None]) / room))
     # aim just below the limit: the estimate is usually the exact need
     return max(w * _AIM, 1e-4)
 
