@@ -461,6 +461,7 @@ class _SpanTaylor:
     def __init__(self, path: Any, knots: np.ndarray):
         s0, s1 = (float(x) for x in path.path_interval)
         k = np.unique(np.clip(np.concatenate(([s0], knots, [s1])), s0, s1))
+        self.s0, self.s1 = s0, s1
         self.knots = k
         self.mid = 0.5 * (k[:-1] + k[1:])
         m = self.mid.size
@@ -472,6 +473,13 @@ class _SpanTaylor:
     def of(cls, path: Any) -> _SpanTaylor | None:
         knots = path_knots(path)
         return None if knots is None else cls(path, knots)
+
+    def third(self, s: np.ndarray) -> np.ndarray:
+        """``q⁽³⁾(s)``, as :func:`path_third_derivative` computes it (same values)."""
+        flat = np.asarray(s, dtype=np.float64).reshape(-1)
+        i = np.searchsorted(self.knots, flat, side="right") - 1
+        np.clip(i, 0, self.mid.size - 1, out=i)
+        return self.d3[i]
 
     def __call__(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         flat = np.asarray(s, dtype=np.float64).reshape(-1)
@@ -620,25 +628,35 @@ def smooth_peaks(
     ta, tb = c[:-1], c[1:]
     x, M = _bernstein_matrix()
     n, k = ta.size, x.size
-    # nodes first: row j of the (k, n) grid is node x_j of every piece
-    tn = (0.5 * (ta + tb))[None, :] + (0.5 * (tb - ta))[None, :] * x[:, None]
-    s, sd, sdd, sddd = scaling.derivatives(tn.reshape(-1))
-    d1, d2, d3 = table(s)
-    sd_, sdd_ = sd[:, None], sdd[:, None]
-    vel = d1 * sd_
-    acc = d2 * (sd_ * sd_) + d1 * sdd_
-    jerk = d3 * (sd_ * sd_ * sd_) + 3.0 * d2 * (sd_ * sdd_) + d1 * sddd[:, None]
-    out = []
-    for v in (vel, acc, jerk):
-        # Bernstein coefficients, (splits·9, n·nq): M @ v summed column by
-        # column — a 9-term product that BLAS would hand to its threads at
-        # some sizes (15 ms instead of 0.2 ms on a loaded 2-core machine)
-        vk = v.reshape(k, -1)
-        b = M[:, :1] * vk[0]
-        for j in range(1, k):
-            b += M[:, j : j + 1] * vk[j]
-        peak = np.maximum(b.max(axis=0), -b.min(axis=0))
-        out.append(peak.reshape(n, -1).max(axis=0))
+    tm, hw = 0.5 * (ta + tb), 0.5 * (tb - ta)
+    # Each piece lies in one cubic of the scaling and one span of the path
+    # (both are cut points): evaluate them per piece, at its 9 nodes (k, n).
+    mid, sm, sdm, sddm, s3m = scaling._pieces()
+    ip = np.clip(np.searchsorted(scaling.knots, tm, side="right") - 1, 0, mid.size - 1)
+    dt = (tm - mid[ip])[None, :] + hw[None, :] * x[:, None]
+    j3, a2, v1 = s3m[ip], sddm[ip], sdm[ip]
+    sdd = a2 + dt * j3
+    sd = np.maximum(v1 + dt * (a2 + 0.5 * dt * j3), 0.0)
+    s = np.clip(sm[ip] + dt * (v1 + dt * (0.5 * a2 + dt * (j3 / 6.0))), table.s0, table.s1)
+    sm_ = s[k // 2]  # the middle node (x = 0 for odd k)
+    ispan = np.searchsorted(table.knots, sm_, side="right") - 1
+    np.clip(ispan, 0, table.mid.size - 1, out=ispan)
+    ds = (s - table.mid[ispan][None, :])[..., None]  # (k, n, 1)
+    D3 = table.d3[ispan][None]  # (1, n, nq)
+    D2 = table.d2[ispan][None]
+    d2 = D2 + ds * D3
+    d1 = table.d1[ispan][None] + ds * (D2 + 0.5 * ds * D3)
+    sd_, sdd_, s3_ = sd[..., None], sdd[..., None], j3[None, :, None]
+    V = np.empty((3, k, n, d1.shape[-1]))
+    np.multiply(d1, sd_, out=V[0])  # q̇
+    V[1] = d2 * (sd_ * sd_) + d1 * sdd_  # q̈
+    V[2] = D3 * (sd_ * sd_ * sd_) + 3.0 * d2 * (sd_ * sdd_) + d1 * s3_  # q⃛
+    # Bernstein coefficients of every piece, joint and quantity: (splits·9, 3, n·nq).
+    # einsum's own loop, not BLAS: OpenBLAS hands this 9-row product to its
+    # threads at some sizes (15 ms instead of 1 ms on a loaded 2-core machine)
+    bc = np.einsum("ij,qjm->iqm", M, V.reshape(3, k, -1))
+    peak = np.maximum(bc.max(axis=0), -bc.min(axis=0))  # (3, n·nq)
+    out = peak.reshape(3, n, -1).max(axis=1)
     return out[0], out[1], out[2]
 
 
@@ -895,9 +913,12 @@ class _Toppra:
         self.ps = ps
         self._acc_abc = (ps, pss, np.zeros_like(ps))
         self._tau_abc = None
+        self.gravity: np.ndarray | None = None
         if rnea is not None:
             zero = np.zeros_like(ps)
             c = rnea(p, zero, zero)
+            #: RNEA(q, 0, 0) at the gridpoints: the gravity torque
+            self.gravity = c
             a = rnea(p, zero, ps) - c
             b = rnea(p, ps, pss) - c
             self._tau_abc = (a, b, c + 0.0 * np.sign(ps))  # toppra's zero dry friction
@@ -1004,11 +1025,16 @@ def _gravity_check(
     tau: np.ndarray,
     joint_names: list[str],
     rnea: _Rnea | None = None,
+    gravity: np.ndarray | None = None,
 ) -> None:
-    """Raise RetimingError('torque') if holding the arm still already exceeds τ_max."""
-    q = np.asarray(path(gp, 0), dtype=np.float64).reshape(gp.size, -1)
-    zero = np.zeros((q.shape[0], model.nv))
-    g = (rnea or _Rnea(model))(q, zero, zero)  # RNEA(q, 0, 0): the gravity torque
+    """Raise RetimingError('torque') if holding the arm still already exceeds τ_max.
+
+    ``gravity``: ``RNEA(q(gp), 0, 0)`` when already computed (by :class:`_Toppra`)."""
+    g = gravity
+    if g is None:
+        q = np.asarray(path(gp, 0), dtype=np.float64).reshape(gp.size, -1)
+        zero = np.zeros((q.shape[0], model.nv))
+        g = (rnea or _Rnea(model))(q, zero, zero)  # RNEA(q, 0, 0): the gravity torque
     ratio = np.abs(g) / tau
     if np.any(ratio > 1.0):
         i = int(np.flatnonzero((ratio > 1.0).any(axis=1))[0])
@@ -1155,11 +1181,12 @@ def retime(
     model = robot.model
     names = list(robot.joint_names)
     rnea = _Rnea(model)
+    fast: _Toppra | None = None
     if limits.torque is not None:
-        _gravity_check(model, gpath, gp, limits.torque, names, rnea=rnea)
+        fast = _Toppra(gpath, gp, rnea)
+        _gravity_check(model, gpath, gp, limits.torque, names, rnea=rnea, gravity=fast.gravity)
     # the path's derivatives span by span (None: a path of unknown structure)
     table = _SpanTaylor.of(gpath)
-    fast: _Toppra | None = None
 
     jerk = resolve_jerk_limit(robot, jerk_limit)
     eff = {"velocity": limits.velocity.copy(), "acceleration": limits.acceleration.copy()}
@@ -1236,7 +1263,7 @@ def retime(
         qd = dp * sdot[:, None]
         qdd = ddp * (sdot * sdot)[:, None] + dp * sddot[:, None]
         if jerk is not None:
-            d3 = path_third_derivative(gpath, s)
+            d3 = path_third_derivative(gpath, s) if table is None else table.third(s)
             qddd = d3 * (sdot**3)[:, None] + 3.0 * ddp * (sdot * sddot)[:, None] + dp * s3[:, None]
         tau = _rnea_series(model, q, qd, qdd, rnea)
 
