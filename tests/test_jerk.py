@@ -188,9 +188,27 @@ def test_jerk_error_when_it_cannot_hold(panda, monkeypatch):
     monkeypatch.setattr(rt, "_WINDOW_ROUNDS", 1)
     path = chord_length_path(panda.random_walk(6, seed=0))
     with pytest.raises(ho.RetimingError, match="jerk limit still exceeded") as e:
-        ho.retime(panda, path, max_tighten=0)
+        ho.retime(panda, path, max_tighten=0, slow_down=False)
     assert e.value.constraint == "jerk"
     assert e.value.index is not None and e.value.partial
+
+
+def test_uniform_slow_down_rescues_a_timing_tightening_cannot(panda, monkeypatch):
+    # the same 10x too short filter, lengthening forbidden: the last resort
+    # slows the verified timing down uniformly, and every limit holds
+    import hevc_otpa.retiming as rt
+
+    est = rt._window_estimate
+    monkeypatch.setattr(rt, "_window_estimate", lambda *a: 0.1 * est(*a))
+    monkeypatch.setattr(rt, "_WINDOW_ROUNDS", 1)
+    path = chord_length_path(panda.random_walk(6, seed=0))
+    traj = ho.retime(panda, path, max_tighten=0)
+    free = ho.retime(panda, path, jerk_limit=None)
+    assert traj.duration > free.duration
+    lim = traj.limits
+    assert np.all(fd_jerk(traj, 20_000.0) <= np.asarray(lim["jerk"]) * (1 + 1e-6))
+    assert np.all(np.abs(traj.qd) <= np.asarray(lim["velocity"]))
+    assert np.all(np.abs(traj.qdd) <= np.asarray(lim["acceleration"]))
 
 
 def test_smoothed_scaling_against_quadrature():

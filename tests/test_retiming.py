@@ -172,6 +172,14 @@ def test_trapezoidal_reference(panda):
         assert wt[b] - wt[a] == pytest.approx(rest_to_rest_time(1.0, vs, acc), rel=1e-9)
 
 
+def test_slow_down_when_tightening_is_not_allowed(panda):
+    # the same coarse grid with no re-solve: the uniform slow-down of the
+    # verified timing holds every limit at every sample
+    w = panda_waypoints(panda, 0)
+    traj = retime(panda, w, gridpoints=15, max_tighten=0)
+    check_trajectory(panda, traj, panda.velocity_limit, PANDA_ACC, panda.effort_limit)
+
+
 def test_tightening_fixes_overshoot(panda):
     # A coarse grid: TOPP-RA's output overshoots between its gridpoints.
     w = panda_waypoints(panda, 0)
@@ -188,7 +196,7 @@ def test_never_returns_violation(panda):
     # Zero tolerance and no tightening allowed: a violated limit must raise.
     w = panda_waypoints(panda, 0)
     with pytest.raises(RetimingError) as exc:
-        retime(panda, w, gridpoints=15, tolerance=0.0, max_tighten=0)
+        retime(panda, w, gridpoints=15, tolerance=0.0, max_tighten=0, slow_down=False)
     assert exc.value.constraint in ("velocity", "acceleration")
     assert exc.value.index is not None and "limit still exceeded" in str(exc.value)
 

@@ -726,6 +726,25 @@ def _fit_window(
     return sc, t, pk
 
 
+def _window_at(
+    path: Any, base: TimeScaling, window: float, rate: float, table: Any
+) -> tuple[SmoothedTimeScaling, np.ndarray, tuple | None]:
+    """:func:`_fit_window`'s output for a given filter ``window`` (s)."""
+    sc = SmoothedTimeScaling(base, window)
+    t = _sample_times(sc.duration, rate)
+    pk = None if table is None else smooth_peaks(path, sc, t[::_PIECE_SAMPLES], _table=table)
+    return sc, t, pk
+
+
+def _dilation(violated: dict[str, np.ndarray]) -> float:
+    """The uniform slow-down ``k`` that brings every measured excess back
+    within its limit: velocity ∝ 1/k, acceleration and the dynamic part of the
+    torque ∝ 1/k², jerk ∝ 1/k³ (gravity does not scale: the check decides)."""
+    power = {"velocity": 1.0, "acceleration": 2.0, "torque": 2.0, "jerk": 3.0}
+    k = max(float(r.max()) ** (1.0 / power[kind]) for kind, r in violated.items())
+    return k * _AIM
+
+
 def _sample_jerk(
     path: Any, s: np.ndarray, sd: np.ndarray, sdd: np.ndarray, sddd: np.ndarray
 ) -> np.ndarray:
@@ -1074,6 +1093,7 @@ def retime(
     gridpoints: Any = None,
     tolerance: float = 0.0,
     max_tighten: int = 6,
+    slow_down: bool = True,
     velocity_limit: Any = None,
     torque_limit: Any = None,
     jerk_limit: Any = "auto",
@@ -1115,6 +1135,11 @@ def retime(
         within the joint limits up to 1e-6 rad (retiming cannot fix geometry).
     max_tighten : int
         Maximum number of tighten-and-resolve rounds after the first solve.
+    slow_down : bool
+        The last resort when tightening does not converge (or a jerk excess
+        the filter cannot remove): the last timing slowed down uniformly by
+        the factor that brings every measured excess within its limit
+        (q̇ / k, q̈ / k², q⃛ / k³), then verified like every other round.
     velocity_limit, torque_limit : float or (nq,) array-like, optional
         Replace the URDF velocity (rad/s) / effort (N·m) limits before scaling.
     jerk_limit : "auto", None, False, True, float or (nq,) array-like
@@ -1202,49 +1227,56 @@ def retime(
     lower = np.asarray(robot.lower, dtype=np.float64)
     upper = np.asarray(robot.upper, dtype=np.float64)
 
-    for it in range(max_tighten + 1):
-        t0 = time.perf_counter()
-        if fast is None or fast.gp is not gp:
-            fast = _Toppra(gpath, gp, rnea if limits.torque is not None else None)
-        sd = fast.solve(eff["velocity"], eff["acceleration"], eff.get("torque"))
-        inst = None
-        if sd is None:  # toppra itself, for its diagnostics (the same solution)
-            sd, inst = _toppra_solve(
-                gpath, gp, eff["velocity"], eff["acceleration"], eff.get("torque"), model
-            )
-        for _retry in range(2):
-            # seidel's 2-variable LP is numerically fragile on some intervals
-            # (seen on the last interval of rest-to-rest splines, where the
-            # path derivatives vanish): refine the grid around the failure
-            if sd is not None:
-                break
-            idx = _failure_index(inst)
-            if idx is None:
-                break
-            a, b = gp[max(idx - 1, 0)], gp[min(idx + 1, gp.size - 1)]
-            gp = _dedupe(np.union1d(gp, np.linspace(a, b, 7)), gp[-1] - gp[0])
-            sd, inst = _toppra_solve(
-                gpath, gp, eff["velocity"], eff["acceleration"], eff.get("torque"), model
-            )
-        toppra_time += time.perf_counter() - t0
-        if sd is None:
-            idx = _failure_index(inst)
-            constraint = "solver"
-            if eff.get("torque") is not None:
-                sd_free, _ = _toppra_solve(
-                    gpath, gp, eff["velocity"], eff["acceleration"], None, model
+    # the last resort when tightening does not converge: the last timing
+    # dilated uniformly by ``dilation`` (q̇ / k, q̈ / k², q⃛ / k³), re-verified
+    dilation, last = 1.0, None
+    for it in range(max_tighten + 2):
+        if dilation > 1.0:
+            sd_last, window_last = last
+            base = TimeScaling(gp, sd_last / dilation)
+        else:
+            t0 = time.perf_counter()
+            if fast is None or fast.gp is not gp:
+                fast = _Toppra(gpath, gp, rnea if limits.torque is not None else None)
+            sd = fast.solve(eff["velocity"], eff["acceleration"], eff.get("torque"))
+            inst = None
+            if sd is None:  # toppra itself, for its diagnostics (the same solution)
+                sd, inst = _toppra_solve(
+                    gpath, gp, eff["velocity"], eff["acceleration"], eff.get("torque"), model
                 )
-                if sd_free is not None:
-                    constraint = "torque"
-            where = f" at path gridpoint {idx} (s = {gp[idx]:.6g})" if idx is not None else ""
-            raise RetimingError(
-                f"TOPP-RA found no feasible parameterisation{where} "
-                f"(constraint: {constraint}; tightening round {it}, {gp.size} gridpoints)",
-                constraint=constraint,
-                index=idx,
-                partial=history or None,
-            )
-        base = TimeScaling(gp, sd)
+            for _retry in range(2):
+                # seidel's 2-variable LP is numerically fragile on some intervals
+                # (seen on the last interval of rest-to-rest splines, where the
+                # path derivatives vanish): refine the grid around the failure
+                if sd is not None:
+                    break
+                idx = _failure_index(inst)
+                if idx is None:
+                    break
+                a, b = gp[max(idx - 1, 0)], gp[min(idx + 1, gp.size - 1)]
+                gp = _dedupe(np.union1d(gp, np.linspace(a, b, 7)), gp[-1] - gp[0])
+                sd, inst = _toppra_solve(
+                    gpath, gp, eff["velocity"], eff["acceleration"], eff.get("torque"), model
+                )
+            toppra_time += time.perf_counter() - t0
+            if sd is None:
+                idx = _failure_index(inst)
+                constraint = "solver"
+                if eff.get("torque") is not None:
+                    sd_free, _ = _toppra_solve(
+                        gpath, gp, eff["velocity"], eff["acceleration"], None, model
+                    )
+                    if sd_free is not None:
+                        constraint = "torque"
+                where = f" at path gridpoint {idx} (s = {gp[idx]:.6g})" if idx is not None else ""
+                raise RetimingError(
+                    f"TOPP-RA found no feasible parameterisation{where} "
+                    f"(constraint: {constraint}; tightening round {it}, {gp.size} gridpoints)",
+                    constraint=constraint,
+                    index=idx,
+                    partial=history or None,
+                )
+            base = TimeScaling(gp, sd)
         qddd = None
         if jerk is None:
             scaling = base
@@ -1253,7 +1285,10 @@ def retime(
             s, sdot, sddot = scaling.evaluate(t)
         else:
             # the jerk-limited timing: TOPP-RA's profile through a box filter
-            scaling, t, jpeaks = _fit_window(gpath, base, jerk, tol, rate, table=table)
+            if dilation > 1.0:
+                scaling, t, jpeaks = _window_at(gpath, base, window_last * dilation, rate, table)
+            else:
+                scaling, t, jpeaks = _fit_window(gpath, base, jerk, tol, rate, table=table)
             T = scaling.duration
             s, sdot, sddot, s3 = scaling.derivatives(t)
         p = np.asarray(gpath(s, 0), dtype=np.float64).reshape(t.size, -1)
@@ -1310,7 +1345,15 @@ def retime(
         violated = {k: r for k, r in ratios.items() if r.max() > 1.0 + tol}
         if not violated:
             break
-        if it == max_tighten:
+        # a jerk excess the filter could not remove (the path's own terms
+        # dominate, or TOPP-RA's profile keeps a sharp corner): slow the
+        # verified timing down uniformly rather than tightening every limit
+        only_jerk = set(violated) == {"jerk"}
+        if slow_down and dilation == 1.0 and (it >= max_tighten or only_jerk):
+            dilation = _dilation(violated)
+            last = (base.velocities.copy(), getattr(scaling, "window", None))
+            continue
+        if it >= max_tighten:
             kind = max(violated, key=lambda k: violated[k].max())
             j = int(np.argmax(violated[kind]))
             series = {"velocity": qd, "acceleration": qdd, "torque": tau, "jerk": qddd}[kind]
@@ -1319,7 +1362,9 @@ def retime(
                 kind, "rad/s^3"
             )
             raise RetimingError(
-                f"{kind} limit still exceeded after {max_tighten} tightening rounds: joint "
+                f"{kind} limit still exceeded after {it} tightening rounds"
+                + (f" and a uniform slow-down by {dilation:.4f}" if dilation > 1.0 else "")
+                + f": joint "
                 f"{names[j]!r} reaches {abs(series[k, j]):.4f} {unit} "
                 f"(limit {nominal[kind][j]:.4f}, ratio {violated[kind][j]:.4f}) "
                 f"at sample {k} (t = {t[k]:.4f} s)",
