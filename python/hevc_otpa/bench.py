@@ -633,15 +633,21 @@ def mbm_plots(rows: list[dict], out: Path, stem: str = "mbm") -> list[Path]:
     w = 0.8 / len(methods)
     for k, m in enumerate(methods):
         s = [next(r for r in summary if r["scenario"] == sc and r["method"] == m) for sc in scen]
-        frac = [int(r["solved"].split("/")[0]) / max(1, r["problems"]) for r in s]
+        solved = [int(r["solved"].split("/")[0]) / max(1, r["problems"]) for r in s]
+        safe = [r["safe"] / max(1, r["problems"]) for r in s]
         off = (k - (len(methods) - 1) / 2) * w
-        axes[0].bar(x + off, [100 * f for f in frac], w, label=m)
+        bars = axes[0].bar(x + off, [100 * f for f in safe], w, label=f"{m}: Δ kept")
+        axes[0].bar(
+            x + off, [100 * (a - b) for a, b in zip(solved, safe, strict=True)], w,
+            bottom=[100 * f for f in safe], color=bars[0].get_facecolor(), alpha=0.3,
+            hatch="//", label=f"{m}: returned, Δ violated",
+        )  # fmt: skip
         axes[1].bar(x + off, [r["total_ms"] for r in s], w, label=m)
         tt = np.sort([1e3 * r["total_s"] for r in rows if r["method"] == m and r["ok"]])
         if tt.size:
             axes[2].plot(tt, np.arange(1, tt.size + 1) / tt.size, label=m)
     for ax, title, yl in (
-        (axes[0], "solved (certified, Δ kept at 100 Hz)", "%"),
+        (axes[0], "problems solved (exact check at 100 Hz)", "%"),
         (axes[1], "median whole-trajectory time", "ms"),
     ):
         ax.set_xticks(x, scen, fontsize=8)
@@ -654,7 +660,9 @@ def mbm_plots(rows: list[dict], out: Path, stem: str = "mbm") -> list[Path]:
     axes[2].set_ylabel("fraction of solved problems")
     axes[2].set_title("time distribution")
     axes[2].grid(alpha=0.3)
-    axes[0].legend()
+    axes[0].set_ylim(0, 125)
+    axes[0].legend(fontsize=7, loc="upper center", ncol=2)
+    axes[2].legend(fontsize=8)
     fig.tight_layout()
     path = out / f"{stem}.png"
     fig.savefig(path, dpi=110)
