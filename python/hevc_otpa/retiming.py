@@ -1259,6 +1259,12 @@ def retime(
                     gpath, gp, eff["velocity"], eff["acceleration"], eff.get("torque"), model
                 )
             toppra_time += time.perf_counter() - t0
+            if sd is None and slow_down and last is not None:
+                # a tightened re-solve failed (seidel is fragile on refined
+                # grids near rest ends): slow the previous round's timing down
+                gp, dilation = last[0], _dilation(last[3])
+                last = last[1:3]
+                continue
             if sd is None:
                 idx = _failure_index(inst)
                 constraint = "solver"
@@ -1353,7 +1359,9 @@ def retime(
             dilation = _dilation(violated)
             last = (base.velocities.copy(), getattr(scaling, "window", None))
             continue
-        if it >= max_tighten:
+        # this round's timing, for the slow-down should the next solve fail
+        last = (gp, base.velocities.copy(), getattr(scaling, "window", None), violated)
+        if it >= max_tighten or dilation > 1.0:
             kind = max(violated, key=lambda k: violated[k].max())
             j = int(np.argmax(violated[kind]))
             series = {"velocity": qd, "acceleration": qdd, "torque": tau, "jerk": qddd}[kind]
