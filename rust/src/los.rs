@@ -214,6 +214,14 @@ pub fn los_zero<const D: usize>(g: &Grid<D>, p: &[f64; D], q: &[f64; D]) -> bool
         }
         let planes = cplanes | xplanes;
         let free = cube_free(g, &ev_low, planes);
+        // The crossing point itself must be valid (DESIGN.md: every point of
+        // the segment, not a pinch). In 2D a pinch never lets the state
+        // through anyway; in 3D a segment can pass a vertex where its own
+        // channel is face-connected while another free cell there is cut
+        // off, which the point rule refuses.
+        if free == 0 || spread::<D>(free & free.wrapping_neg(), free, planes) != free {
+            return false;
+        }
         // Lift the state into the event cube (set the X bits to the side we
         // come from), spread, and project onto the side we go to.
         let mut lifted = 0u8;
@@ -251,6 +259,22 @@ mod tests {
     use super::*;
 
     use crate::testutil::grid_from_rows as grid;
+
+    #[test]
+    fn a_3d_segment_through_a_pinch_vertex_is_refused() {
+        // found by benches/exact_paths.py: along the plane y = 1 through the
+        // vertex (2, 1, 2), where blocked (2,0,1) and (1,0,2) meet along an
+        // edge and (2,1,2) touches at the corner: free (2,0,2) is cut off there
+        let mut occ = vec![false; 6 * 6 * 5];
+        for &(x, y, z) in &[(2usize, 0usize, 1usize), (1, 0, 2), (2, 1, 2)] {
+            occ[(x * 6 + y) * 5 + z] = true;
+        }
+        let g = Grid::<3>::new(occ, [6, 6, 5], 1.0, [0.0; 3]).unwrap();
+        assert!(!point_valid_zero(&g, &[2.0, 1.0, 2.0]));
+        assert!(!los_zero(&g, &[4.0, 1.0, 1.0], &[1.0, 1.0, 2.5]));
+        // the same motion one cell higher passes no pinch
+        assert!(los_zero(&g, &[4.0, 1.0, 2.0], &[1.0, 1.0, 3.5]));
+    }
 
     #[test]
     fn pinch_and_touch() {
