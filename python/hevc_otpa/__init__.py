@@ -52,6 +52,14 @@ _LAZY = {
     "reproduce": ("reproduction", "reproduce"),
     "bench": ("bench", None),
     "motionbenchmaker": ("motionbenchmaker", None),
+    "arm_sim": ("arm_sim", None),
+    "execute": ("arm_sim.execute", "execute"),
+    "Execution": ("arm_sim.execute", "Execution"),
+    "arm_success_rate": ("arm_sim.workload", "arm_success_rate"),
+    "MovingObstacle": ("arm_sim.obstacles", "MovingObstacle"),
+    "ConstantVelocity": ("arm_sim.obstacles", "ConstantVelocity"),
+    "Waypoints": ("arm_sim.obstacles", "Waypoints"),
+    "RandomWalk": ("arm_sim.obstacles", "RandomWalk"),
 }
 
 __all__ = [

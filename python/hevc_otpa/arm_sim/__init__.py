@@ -19,9 +19,14 @@ from .obstacles import (
     Waypoints,
     combined_world,
 )
+from .workload import WORKLOADS, SuccessRate, arm_success_rate, episode
 
 __all__ = [
     "MODES",
+    "WORKLOADS",
+    "SuccessRate",
+    "arm_success_rate",
+    "episode",
     "ConstantVelocity",
     "Event",
     "Execution",

@@ -469,7 +469,9 @@ class _Loop:
                 )  # fmt: skip
                 if status != "solved":
                     return None, f"no-path ({status})", time.perf_counter() - t0
-                path, _ = smooth(self.robot, np.asarray(Q), world, self.margin, certified_input=True)
+                path, _ = smooth(
+                    self.robot, np.asarray(Q), world, self.margin, certified_input=True
+                )
                 traj = retime(self.robot, path, jerk_limit=o["jerk_limit"])
         except PlanningError as e:
             return None, f"{type(e).__name__}: {str(e)[:80]}", time.perf_counter() - t0
@@ -551,9 +553,7 @@ def execute(
 
     # ------------------------------------------------------------ validation
     if not isinstance(trajectory, Trajectory):
-        raise InvalidInputError(
-            f"trajectory must be a Trajectory, got {type(trajectory).__name__}"
-        )
+        raise InvalidInputError(f"trajectory must be a Trajectory, got {type(trajectory).__name__}")
     nq = robot.nq
     if trajectory.nq != nq or list(trajectory.joint_names) != list(robot.joint_names):
         raise InvalidInputError("trajectory joints differ from the robot's")
@@ -618,10 +618,7 @@ def execute(
     v = np.array(V0[0])
     k_max = int(math.ceil(T_limit / DT))
     n_obs = len(loop.obs)
-    rec = {
-        name: []
-        for name in "t q qd q_ref qd_ref qdd_ref tau tau_demand mode cm pos".split()
-    }
+    rec = {name: [] for name in "t q qd q_ref qd_ref qdd_ref tau tau_demand mode cm pos".split()}
     mode = TRACK
     next_try = None  # tick of the next replan attempt while at rest
     reached = False
@@ -706,8 +703,8 @@ def execute(
                         latency=lat,
                     )
                 )
-                next_try = None if pending is not None else k + int(
-                    round(opts["retry_period"] / DT)
+                next_try = (
+                    None if pending is not None else k + int(round(opts["retry_period"] / DT))
                 )
             sat_recent = False
 
