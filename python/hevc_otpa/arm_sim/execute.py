@@ -75,8 +75,11 @@ import pinocchio as pin
 from ..errors import InvalidInputError, PlanningError
 from .obstacles import ObstacleSet, combined_world
 
-__all__ = ["MODES", "Event", "Execution", "execute", "stop_trajectory"]
+__all__ = ["MODES", "PLANNERS", "Event", "Execution", "execute", "stop_trajectory"]
 
+#: the replanners: ours (smoothed and retimed, or the certified polyline timed
+#: by Ruckig) and the from-scratch OMPL baseline
+PLANNERS = ("rrt-connect", "rrt-connect-ruckig", "ompl")
 #: reference modes recorded per tick
 MODES = ("track", "stop", "hold")
 TRACK, STOP, HOLD = 0, 1, 2
@@ -319,6 +322,40 @@ def stop_trajectory(
     return Q, V, A, dur
 
 
+def _rest_to_rest(a, b, vmax, amax, jmax) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """a → b on the straight joint-space segment, rest to rest, sampled every
+    ms: Ruckig's time-optimal jerk-limited profile of the segment parameter
+    ``s ∈ [0, 1]`` (``q = a + s (b − a)``) under ``|ṡ| ≤ min_j v_j/|d_j|``
+    and likewise for ``s̈``, ``s⃛``, so every joint keeps its limits."""
+    import ruckig
+
+    d = b - a
+    ad = np.maximum(np.abs(d), 1e-300)
+    inp = ruckig.InputParameter(1)
+    inp.current_position = [0.0]
+    inp.current_velocity = [0.0]
+    inp.current_acceleration = [0.0]
+    inp.target_position = [1.0]
+    inp.target_velocity = [0.0]
+    inp.target_acceleration = [0.0]
+    inp.max_velocity = [float(np.min(np.asarray(vmax) / ad))]
+    inp.max_acceleration = [float(np.min(np.asarray(amax) / ad))]
+    inp.max_jerk = [float(np.min(np.asarray(jmax) / ad))]
+    tr = ruckig.Trajectory(1)
+    res = ruckig.Ruckig(1).calculate(inp, tr)
+    if res not in (ruckig.Result.Working, ruckig.Result.Finished):
+        raise PlanningError(f"ruckig could not time a segment: {res}")
+    dur = float(tr.duration)
+    m = int(math.ceil(dur / DT - 1e-9))
+    out = np.array([[x[0] for x in tr.at_time(min(i * DT, dur))] for i in range(m + 1)])
+    sv, vv, av = np.clip(out[:, 0], 0.0, 1.0), out[:, 1], out[:, 2]
+    Q = a + sv[:, None] * d
+    V = vv[:, None] * d
+    A = av[:, None] * d
+    Q[-1], V[-1], A[-1] = b, 0.0, 0.0
+    return Q, V, A
+
+
 class _Ref:
     """A reference sampled at the plant ticks from ``k0``; held after its end."""
 
@@ -469,13 +506,43 @@ class _Loop:
                 )  # fmt: skip
                 if status != "solved":
                     return None, f"no-path ({status})", time.perf_counter() - t0
+                if o["planner"] == "rrt-connect-ruckig":
+                    samples = self.polyline(np.asarray(Q))
+                    return samples, "ok", time.perf_counter() - t0
                 path, _ = smooth(
                     self.robot, np.asarray(Q), world, self.margin, certified_input=True
                 )
                 traj = retime(self.robot, path, jerk_limit=o["jerk_limit"])
         except PlanningError as e:
             return None, f"{type(e).__name__}: {str(e)[:80]}", time.perf_counter() - t0
-        return traj, "ok", time.perf_counter() - t0
+        return _sample_traj(traj), "ok", time.perf_counter() - t0
+
+    def polyline(self, P: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The certified polyline P timed rest to rest on each segment by
+        Ruckig (:func:`_rest_to_rest`: the straight joint-space segment, so
+        every configuration is one the planner certified), within the
+        velocity, acceleration and jerk limits; accelerations and jerks are
+        halved until the nominal torque stays within the effort limits."""
+        model, data = self.robot.model, self.robot.data
+        effort = np.asarray(self.robot.effort_limit, dtype=np.float64)
+        scale = 1.0
+        for _ in range(4):
+            parts = [
+                _rest_to_rest(a, b, self.vmax, scale * self.amax, scale * self.jmax)
+                for a, b in zip(P[:-1], P[1:], strict=True)
+                if np.any(a != b)
+            ]
+            Q = np.vstack([p[0] for p in parts])
+            V = np.vstack([p[1] for p in parts])
+            A = np.vstack([p[2] for p in parts])
+            ok = all(
+                np.all(np.abs(pin.rnea(model, data, Q[i], V[i], A[i])) <= effort)
+                for i in range(0, len(Q), 5)
+            )
+            if ok:
+                return Q, V, A
+            scale *= 0.5
+        raise PlanningError("the polyline's nominal torque exceeds the effort limits")
 
 
 def execute(
@@ -532,8 +599,12 @@ def execute(
         Time between replan attempts while at rest, s.
     plan_horizon : float
         The obstacles' sweep the planner avoids covers ``[t, t + plan_horizon]``.
-    planner : {"rrt-connect", "ompl"}
-        The replanner (ours, or the from-scratch OMPL baseline).
+    planner : {"rrt-connect", "rrt-connect-ruckig", "ompl"}
+        The replanner: the core's certified RRT-Connect then smoothing and
+        retiming; the same path timed segment by segment by Ruckig (rest to
+        rest along the straight joint-space segments the planner certified;
+        no smoothing or TOPP-RA: about 10x faster to compute, slower motion);
+        or the from-scratch OMPL baseline (``plan_trajectory``).
     latency : {"deadline", "measured"}
     time_limit : float, optional
         Give up after this many seconds (default ``duration + 10``).
@@ -580,8 +651,8 @@ def execute(
         "jerk_limit": jerk_limit,
         "seed_base": int(seed) if isinstance(seed, (int, np.integer)) else 0,
     }
-    if planner not in ("rrt-connect", "ompl"):
-        raise InvalidInputError(f"planner must be 'rrt-connect' or 'ompl', got {planner!r}")
+    if planner not in PLANNERS:
+        raise InvalidInputError(f"planner must be one of {PLANNERS}, got {planner!r}")
     if latency not in ("deadline", "measured"):
         raise InvalidInputError(f"latency must be 'deadline' or 'measured', got {latency!r}")
     cp = _as_float(control_period, "control_period", strict=True)
@@ -669,7 +740,8 @@ def execute(
                 next_try = k
             if mode == HOLD and pending is None and next_try is not None and k >= next_try:
                 q_rest = np.array(ref.Q[-1])
-                traj, outcome, lat = loop.plan_from_rest(k, q_rest)
+                samples, outcome, lat = loop.plan_from_rest(k, q_rest)
+                traj = samples
                 late = lat > opts["replan_deadline"]
                 if opts["latency"] == "deadline":
                     delay = opts["replan_deadline"]
@@ -679,7 +751,7 @@ def execute(
                         outcome, traj = "deadline-missed", None
                 k_start = k + int(math.ceil(delay / (period * DT) - 1e-9)) * period
                 if traj is not None:
-                    NQ, NV, NA = _sample_traj(traj)
+                    NQ, NV, NA = samples
                     if np.abs(NQ[0] - q_rest).max() > 1e-6:
                         outcome, traj = "start-mismatch", None
                 if traj is not None:
