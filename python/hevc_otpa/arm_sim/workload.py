@@ -81,6 +81,9 @@ def _bench_traj(goal_index: int) -> Any:
     )
 
 
+_UNPLANNABLE: set[tuple[str, int]] = set()
+
+
 @functools.cache
 def _mbm_case(scenario: str, index: int) -> tuple[Any, Any, Any]:
     from .. import motionbenchmaker as mbm
@@ -91,6 +94,27 @@ def _mbm_case(scenario: str, index: int) -> tuple[Any, Any, Any]:
     q0, q1 = p.request.start_q(robot), p.request.goal_q(robot)
     traj = plan_trajectory(robot, p.scene, q0, q1, clearance=DELTA + MARGIN, seed=index)
     return robot, p.scene, traj
+
+
+@functools.cache
+def _eligible(scenario: str, limit: int = 10) -> tuple[int, ...]:
+    """The first ``limit`` problems of a MotionBenchMaker scenario whose start
+    and goal keep Δ + the tracking margin (picking problems often do not)."""
+    from .. import motionbenchmaker as mbm
+
+    robot = mbm.robot()
+    out = []
+    for p in mbm.problems(scenario):
+        q0, q1 = p.request.start_q(robot), p.request.goal_q(robot)
+        if robot.is_safe(q0, p.scene, DELTA + MARGIN) and robot.is_safe(
+            q1, p.scene, DELTA + MARGIN
+        ):
+            out.append(p.index)
+            if len(out) == limit:
+                break
+    if not out:
+        raise InvalidInputError(f"{scenario}: no problem whose start and goal keep Δ")
+    return tuple(out)
 
 
 @dataclass
@@ -180,7 +204,8 @@ def _make(workload: str, rng: np.random.Generator, robot, traj) -> tuple[list, d
 
 def episode(workload: str, seed: int, scenario: str = "bench") -> Episode:
     """The seeded episode ``seed`` of ``workload`` on ``scenario`` ("bench" or
-    a MotionBenchMaker scenario name, e.g. "table_pick_panda")."""
+    a MotionBenchMaker scenario name, e.g. "box_panda": one of its first ten
+    problems whose start and goal keep Δ + the margin)."""
     rng = np.random.default_rng([seed, WORKLOADS.index(workload) if workload in WORKLOADS else 99])
     if scenario == "bench":
         robot, scene = _bench()
@@ -188,8 +213,19 @@ def episode(workload: str, seed: int, scenario: str = "bench") -> Episode:
         traj = _bench_traj(g)
         where = {"goal": BENCH_GOALS[g]}
     else:
-        index = int(rng.integers(1, 11))
-        robot, scene, traj = _mbm_case(scenario, index)
+        choices = _eligible(scenario)
+        first = int(rng.integers(len(choices)))
+        for k in range(len(choices)):  # the next problem if the planner fails on one
+            index = int(choices[(first + k) % len(choices)])
+            if (scenario, index) in _UNPLANNABLE and k + 1 < len(choices):
+                continue
+            try:
+                robot, scene, traj = _mbm_case(scenario, index)
+                break
+            except PlanningError:
+                _UNPLANNABLE.add((scenario, index))
+                if k + 1 == len(choices):
+                    raise
         where = {"problem": f"{scenario}/{index:04d}"}
     obstacles, info = _make(workload, rng, robot, traj)
     return Episode(workload, seed, robot, scene, traj, obstacles, info={**where, **info})
