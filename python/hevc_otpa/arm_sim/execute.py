@@ -87,6 +87,7 @@ DT = 1e-3  # plant and reference rate, s
 WINDOW = 0.1  # monitor window, s
 MONITOR_STEP = 10  # ticks between monitored reference samples
 STOP_STEP = 5  # ticks between certified stop samples
+TORQUE_SHARE = 0.8  # share of the effort limit a Ruckig-timed continuation may use
 
 
 @dataclass(frozen=True)
@@ -522,7 +523,8 @@ class _Loop:
         Ruckig (:func:`_rest_to_rest`: the straight joint-space segment, so
         every configuration is one the planner certified), within the
         velocity, acceleration and jerk limits; accelerations and jerks are
-        halved until the nominal torque stays within the effort limits."""
+        halved until the nominal torque stays within TORQUE_SHARE of the
+        effort limits (the rest is for the feedback on the imperfect plant)."""
         model, data = self.robot.model, self.robot.data
         effort = np.asarray(self.robot.effort_limit, dtype=np.float64)
         scale = 1.0
@@ -536,7 +538,7 @@ class _Loop:
             V = np.vstack([p[1] for p in parts])
             A = np.vstack([p[2] for p in parts])
             ok = all(
-                np.all(np.abs(pin.rnea(model, data, Q[i], V[i], A[i])) <= effort)
+                np.all(np.abs(pin.rnea(model, data, Q[i], V[i], A[i])) <= TORQUE_SHARE * effort)
                 for i in range(0, len(Q), 5)
             )
             if ok:

@@ -15,8 +15,10 @@ scene (``examples/scenes/lab_bench.yaml``: ready pose → one of
     a ball (r 5 cm) that moves to a point of the path at 0.3–0.6 m/s, stops
     there for 0.5–2 s, then leaves.
 
-Start and goal are kept ≥ Δ + 3 cm from wherever an obstacle rests (else
-the goal would be blocked for good, which no planner can serve).
+Every obstacle keeps ≥ Δ + 3 cm from the arm resting at its start and at
+its goal over its whole life (sampled every 20 ms): one that runs into the
+arm before it moves, or parks on its goal, makes an episode no loop can
+serve. What it does to the arm *between* them is the test.
 """
 
 from __future__ import annotations
@@ -136,14 +138,21 @@ def _ee_path(robot: Any, traj: Any, stride: int = 10) -> tuple[np.ndarray, np.nd
     return traj.t[idx], np.array([robot.fk(traj.q[i])[:3, 3] for i in idx])
 
 
-def _clear_of(robot, q, prim_scene_obj, need: float) -> bool:
-    from ..scene import Scene
+def _spares(robot, ob: MovingObstacle, configs, need: float, step: float = 0.02) -> bool:
+    """Whether the obstacle keeps ``need`` (m) from the arm resting at each of
+    ``configs`` (start and goal) over its whole life (sampled every ``step``
+    s, ≤ 10 s): an obstacle that runs into the arm standing at its start, or
+    parks on its goal, makes an episode no planner can serve."""
+    from .obstacles import ObstacleSet
 
-    kind = {"Box": "boxes", "Sphere": "spheres", "Capsule": "capsules"}[
-        type(prim_scene_obj).__name__
-    ]
-    sc = Scene(**{kind: [prim_scene_obj]})
-    return robot.clearance(q, sc, gradient=False, cap=need + 0.01) >= need
+    obs = ObstacleSet(robot, [ob])
+    t_end = min(ob.disappear, ob.appear + 10.0)
+    for t in np.arange(ob.appear, t_end, step):
+        env = obs.env_at(float(t))
+        for q in configs:
+            if env.check(np.asarray(q, dtype=np.float64), need, 0.0)[0] != "safe":
+                return False
+    return True
 
 
 def _make(workload: str, rng: np.random.Generator, robot, traj) -> tuple[list, dict]:
@@ -167,7 +176,9 @@ def _make(workload: str, rng: np.random.Generator, robot, traj) -> tuple[list, d
                 rpy=tuple(rng.uniform(-math.pi, math.pi, 3)), appear=appear,
                 disappear=t_hit + 0.8 / speed, name="hand",
             )  # fmt: skip
-            return [ob], {"speed": speed, "t_hit": t_hit}
+            if _spares(robot, ob, (q0, q1), need):
+                return [ob], {"speed": speed, "t_hit": t_hit}
+            continue
         if workload == "box-parked":
             size = rng.uniform(0.08, 0.12, 3)
             move = rng.uniform(0.3, 0.6)
@@ -177,8 +188,7 @@ def _make(workload: str, rng: np.random.Generator, robot, traj) -> tuple[list, d
                 "box", size, Waypoints([t_arrive - move, t_arrive], [start, target]),
                 rpy=(0.0, 0.0, rng.uniform(-math.pi, math.pi)), name="box",
             )  # fmt: skip
-            rest = ob.scene_object(t_arrive + 1.0)
-            if _clear_of(robot, q0, rest, need) and _clear_of(robot, q1, rest, need):
+            if _spares(robot, ob, (q0, q1), need):
                 return [ob], {"t_arrive": t_arrive}
             continue
         if workload == "stops-in-way":
@@ -194,8 +204,7 @@ def _make(workload: str, rng: np.random.Generator, robot, traj) -> tuple[list, d
                           [start, target, target, away]),
                 name="ball",
             )  # fmt: skip
-            rest = ob.scene_object(t_arrive + 0.5 * dwell)
-            if _clear_of(robot, q0, rest, need) and _clear_of(robot, q1, rest, need):
+            if _spares(robot, ob, (q0, q1), need):
                 return [ob], {"speed": speed, "dwell": dwell}
             continue
         raise InvalidInputError(f"workload must be one of {WORKLOADS}, got {workload!r}")
