@@ -229,3 +229,35 @@ def test_bad_input(setup):
         MovingObstacle("sphere", 0.05, ConstantVelocity([1, 1, 1]), appear=1.0, disappear=0.5)
     with pytest.raises(ho.InvalidInputError):
         execute(robot, scene, traj, [ob], planner="magic")
+
+
+def test_ruckig_continuation_within_limits_and_certified(setup):
+    """The rrt-connect-ruckig continuation: every reference sample within the
+    velocity, acceleration and jerk limits (not only during stops), and the
+    resumed reference keeps Δ + margin from the parked box by coal."""
+    robot, scene, traj = setup
+    ob = _parked_box(robot, traj)
+    ex = execute(
+        robot, scene, traj, [ob], seed=3, clearance=DELTA, tracking_margin=MARGIN,
+        planner="rrt-connect-ruckig",
+    )  # fmt: skip
+    assert ex.success, ex
+    vmax, amax, jmax = (ex.limits[k] for k in ("velocity", "acceleration", "jerk"))
+    t_resume = ex.events_of("resume")[-1].t
+    after = ex.t >= t_resume
+    assert np.all(np.abs(ex.qd_ref[after]) <= vmax * (1 + 1e-9))
+    assert np.all(np.abs(ex.qdd_ref[after]) <= amax * (1 + 1e-9))
+    jerk = np.abs(np.diff(ex.qdd_ref, axis=0)) / DT
+    assert np.all(jerk[after[1:] & after[:-1]] <= jmax * (1 + 1e-6))
+    both = ho.Scene(
+        boxes=list(scene.boxes) + [ob.scene_object(ex.t[-1])], spheres=scene.spheres,
+        cylinders=scene.cylinders, allowed_contacts=scene.allowed_contacts,
+    )  # fmt: skip
+    assert CoalReference(robot, both).worst(ex.q_ref[after][::10]) >= DELTA + MARGIN - 1e-6
+
+
+def test_success_rate_smoke():
+    sr = ho.arm_success_rate("box-parked", 1, seed=0, progress=False)
+    s = sr.summary()
+    assert s["episodes"] == 1 and 0.0 <= s["success"] <= 1.0
+    assert set(s) >= {"arm_caused", "unavoidable", "latency_p95", "time_to_goal_median"}
