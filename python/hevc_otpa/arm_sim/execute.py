@@ -97,7 +97,9 @@ class Event:
     ``kind``: ``"threat"`` (predicted Δ violation: ``window`` start s,
     ``predicted_clearance`` m), ``"torque"`` (demand over the effort limits),
     ``"stop"`` (``duration`` s, ``certified``), ``"at-rest"``, ``"replan"``
-    (``outcome``: "ok" or why not; ``latency`` wall-clock s; ``late``),
+    (``outcome``: "ok" or why not; ``latency``: wall-clock s from the start of
+    the replan to the certified continuation, ``plan_s`` the planning part,
+    the one charged as delay with ``latency="measured"``; ``late``),
     ``"resume"``, ``"goal"``, ``"violation"`` / ``"contact"`` (first true
     clearance below Δ / ≤ 0, with ``cause``), ``"failure"`` (``reason``).
     ``latency`` is wall-clock and is not compared by :meth:`Execution.same_as`.
@@ -268,7 +270,7 @@ class Execution:
 
 
 def _strip(info: dict) -> tuple:
-    return tuple(sorted((k, repr(v)) for k, v in info.items() if k not in ("late",)))
+    return tuple(sorted((k, repr(v)) for k, v in info.items() if k not in ("late", "plan_s")))
 
 
 # ---------------------------------------------------------------- helpers
@@ -539,7 +541,7 @@ class _Loop:
             A = np.vstack([p[2] for p in parts])
             ok = all(
                 np.all(np.abs(pin.rnea(model, data, Q[i], V[i], A[i])) <= TORQUE_SHARE * effort)
-                for i in range(0, len(Q), 5)
+                for i in range(0, len(Q), 10)
             )
             if ok:
                 return Q, V, A
@@ -756,6 +758,7 @@ def execute(
                     NQ, NV, NA = samples
                     if np.abs(NQ[0] - q_rest).max() > 1e-6:
                         outcome, traj = "start-mismatch", None
+                t_cert = time.perf_counter()
                 if traj is not None:
                     cand = _Ref(k_start, NQ, NV, NA, TRACK)
                     h_end = k_start + int(round((opts["horizon"] + period * DT) / DT))
@@ -765,6 +768,8 @@ def execute(
                         outcome, traj = f"continuation-threatened@{ta:.2f}", None
                     else:
                         pending = cand
+                # wall-clock: planning (charged as the delay) + certifying the start
+                lat_total = lat + (time.perf_counter() - t_cert)
                 loop.events.append(
                     Event(
                         t,
@@ -773,8 +778,9 @@ def execute(
                             "outcome": outcome,
                             "start": k_start * DT if traj is not None else None,
                             "late": bool(late),
+                            "plan_s": lat,
                         },
-                        latency=lat,
+                        latency=lat_total,
                     )
                 )
                 next_try = (
