@@ -24,8 +24,9 @@ monitor runs every ``control_period`` (20 ms by default):
    certified the same way (5 ms chords, against the static world and the
    sweeps over its duration); if it cannot be (an obstacle faster than the
    arm can brake), the arm still brakes and the event says so.
-3. **Replan from rest.** Once at rest, every ``retry_period`` a certified
-   continuation is sought: ``planner="rrt-connect"`` plans in the Rust core
+3. **Replan from rest.** From the threat on (while braking, from where the
+   stop will end), then every ``retry_period`` until one is found, a
+   certified continuation is sought: ``planner="rrt-connect"`` plans in the Rust core
    (certified RRT-Connect, iteration-capped so the result is deterministic)
    against the static scene plus the obstacles' sweep over
    ``plan_horizon``, then :func:`~hevc_otpa.smooth` (certified chord cover)
@@ -35,7 +36,8 @@ monitor runs every ``control_period`` (20 ms by default):
    baseline: :func:`~hevc_otpa.plan_trajectory` from scratch with OMPL
    RRT-Connect. A continuation is adopted only if its first
    ``horizon + control_period`` seconds are certified against the sweeps
-   predicted for the times it will run. Until then the arm stays at rest.
+   predicted for the times it will run, and it starts once the stop has
+   ended and the replan's latency has passed. Until then the arm stays at rest.
 
 This is **v1: stop, then replan from rest** — always a certified state to
 fall back on; no blending into a new trajectory while moving.
@@ -736,13 +738,15 @@ def execute(
                     loop.events.append(
                         Event(t, "stop", {"duration": dur, "certified": bool(ok and within)})
                     )
+                    next_try = k  # plan from where the stop ends while braking
             if mode == STOP and k >= ref.end_tick:
                 mode = HOLD
                 q_rest = np.array(ref.Q[-1])
                 ref = _Ref(k, q_rest[None, :], np.zeros((1, nq)), np.zeros((1, nq)), HOLD)
                 loop.events.append(Event(t, "at-rest", {}))
-                next_try = k
-            if mode == HOLD and pending is None and next_try is not None and k >= next_try:
+                if pending is None and next_try is None:
+                    next_try = k
+            if mode in (STOP, HOLD) and pending is None and next_try is not None and k >= next_try:
                 q_rest = np.array(ref.Q[-1])
                 samples, outcome, lat = loop.plan_from_rest(k, q_rest)
                 traj = samples
@@ -754,6 +758,8 @@ def execute(
                     if late and outcome == "ok":
                         outcome, traj = "deadline-missed", None
                 k_start = k + int(math.ceil(delay / (period * DT) - 1e-9)) * period
+                if mode == STOP:  # never before the stop has ended
+                    k_start = max(k_start, int(math.ceil(ref.end_tick / period)) * period)
                 if traj is not None:
                     NQ, NV, NA = samples
                     if np.abs(NQ[0] - q_rest).max() > 1e-6:
