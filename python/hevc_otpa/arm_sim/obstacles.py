@@ -276,8 +276,9 @@ def _hull_mesh(points: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     except (QhullError, ValueError):
         return None
     v = points[hull.vertices]
-    index = {int(i): k for k, i in enumerate(hull.vertices)}
-    f = np.array([[index[int(i)] for i in s] for s in hull.simplices], dtype=np.int64)
+    index = np.full(len(points), -1, dtype=np.int64)
+    index[hull.vertices] = np.arange(len(hull.vertices))
+    f = index[hull.simplices]
     c = v.mean(axis=0)
     a, b, d = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
     n = np.cross(b - a, d - a)
