@@ -12,8 +12,9 @@ scene (``examples/scenes/lab_bench.yaml``: ready pose → one of
     a box (8–12 cm) moved into the path over 0.3–0.6 s, arriving up to 0.3 s
     before the arm passes, and left there;
 ``stops-in-way``
-    a ball (r 5 cm) that moves to a point of the path at 0.3–0.6 m/s, stops
-    there for 0.5–2 s, then leaves.
+    a ball (r 5 cm) that moves to a point of the path at 0.3–0.6 m/s,
+    arriving up to 0.3 s before the arm passes, stops there for 0.5–2 s, then
+    leaves.
 
 Every obstacle keeps ≥ Δ + 3 cm from the arm resting at its start and at
 its goal over its whole life (sampled every 20 ms): one that runs into the
@@ -194,9 +195,10 @@ def _make(workload: str, rng: np.random.Generator, robot, traj) -> tuple[list, d
         if workload == "stops-in-way":
             speed = rng.uniform(0.3, 0.6)
             dwell = rng.uniform(0.5, 2.0)
-            start = target + 0.6 * d
-            t_arrive = max(0.6 / speed, t_pass + rng.uniform(-0.3, 0.0))
-            t0 = t_arrive - 0.6 / speed
+            # it arrives up to 0.3 s before the arm passes, from where it is at t = 0
+            t_arrive = max(0.2, t_pass - rng.uniform(0.0, 0.3))
+            start = target + speed * t_arrive * d
+            t0 = 0.0
             away = target + 0.6 * np.cross(d, [0.0, 0.0, 1.0])
             ob = MovingObstacle(
                 "sphere", 0.05,
