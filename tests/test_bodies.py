@@ -236,6 +236,7 @@ def test_fingers_set_the_opening():
     closed = ho.Robot.panda(fingers=0.0)
     wide = ho.Robot.panda(fingers=0.04)
     q = closed.ready
+
     def gap(r):
         left, right = r.fk(q, "panda_leftfinger"), r.fk(q, "panda_rightfinger")
         return np.linalg.norm(left[:3, 3] - right[:3, 3])
