@@ -22,16 +22,19 @@ checked polyline). ``benches/bench_mbm.py`` runs it beside ``plan_trajectory``.
 
 from __future__ import annotations
 
+import sys
 import time
+from pathlib import Path
 from typing import Any
 
-import coal
 import numpy as np
 import pinocchio as pin
 
-import hevc_otpa as ho
 from hevc_otpa.ompl_backend import _import_ompl, seed_ompl
 from hevc_otpa.retiming import resolve_limits
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from arm_reference import add_scene_objects  # noqa: E402  (the tests' coal scene, one definition)
 
 MOVEIT_SEGMENT_FRACTION = 0.005
 
@@ -56,20 +59,7 @@ class CoalChecker:
             (cp.first, cp.second) for cp in gm.collisionPairs if links[cp.first] != links[cp.second]
         ]
         gm.removeAllCollisionPairs()
-        objs = []
-        for o in scene.objects():
-            if isinstance(o, ho.Box):
-                g, R = coal.Box(*o.size), o.rotation
-            elif isinstance(o, ho.Sphere):
-                g, R = coal.Sphere(o.radius), np.eye(3)
-            elif isinstance(o, ho.Cylinder):
-                g, R = coal.Cylinder(o.radius, o.height), o.rotation
-            else:
-                raise NotImplementedError(f"baseline: {type(o).__name__} obstacles")
-            go = pin.GeometryObject(
-                f"obs_{o.name}", 0, 0, pin.SE3(R, np.asarray(o.center, float)), g
-            )
-            objs.append((gm.addGeometryObject(go), o.name))
+        objs = add_scene_objects(gm, scene)
         allowed = set(scene.allowed_contacts)
         for k in range(n_robot):
             for j, name in objs:

@@ -12,6 +12,26 @@ import pinocchio as pin
 import hevc_otpa as ho
 
 
+def add_scene_objects(gm, scene):
+    """Add the scene's primitives to the Pinocchio geometry model ``gm`` as
+    coal shapes in the world frame; ``[(geometry index, object name)]``."""
+    objs = []
+    for o in scene.objects():
+        if isinstance(o, ho.Box):
+            g, R = coal.Box(*o.size), o.rotation
+        elif isinstance(o, ho.Sphere):
+            g, R = coal.Sphere(o.radius), np.eye(3)
+        elif isinstance(o, ho.Cylinder):
+            g, R = coal.Cylinder(o.radius, o.height), o.rotation
+        else:
+            raise NotImplementedError(type(o))
+        go = pin.GeometryObject(
+            f"obs_{o.name}", 0, 0, pin.SE3(R, np.asarray(o.center, dtype=float)), g
+        )
+        objs.append((gm.addGeometryObject(go), o.name))
+    return objs
+
+
 class CoalReference:
     """Coal distances on the URDF collision geometry: every robot geometry
     against every scene object (minus allowed contacts), and the geometry of
@@ -24,20 +44,7 @@ class CoalReference:
         for k, go in enumerate(gm.geometryObjects):
             links[k] = str(robot.model.frames[go.parentFrame].name)
         n_robot = len(gm.geometryObjects)
-        objs = []
-        for o in scene.objects():
-            if isinstance(o, ho.Box):
-                g, R = coal.Box(*o.size), o.rotation
-            elif isinstance(o, ho.Sphere):
-                g, R = coal.Sphere(o.radius), np.eye(3)
-            elif isinstance(o, ho.Cylinder):
-                g, R = coal.Cylinder(o.radius, o.height), o.rotation
-            else:
-                raise NotImplementedError(type(o))
-            go = pin.GeometryObject(
-                f"obs_{o.name}", 0, 0, pin.SE3(R, np.asarray(o.center, dtype=float)), g
-            )
-            objs.append((gm.addGeometryObject(go), o.name))
+        objs = add_scene_objects(gm, scene)
         gm.removeAllCollisionPairs()
         self.world_pairs, self.self_pairs = [], []
         allowed = set(scene.allowed_contacts)

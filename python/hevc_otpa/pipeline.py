@@ -343,6 +343,7 @@ def plan_trajectory(
             keep_orientation = math.acos(min(1.0, max(-1.0, cos))) <= 1e-3
     res = None
     fallback: str | None = None
+    workspace_error: PlanningError | None = None
     if not joint_route:
         try:
             # -------------------------------------------------------------- grid
@@ -439,23 +440,20 @@ def plan_trajectory(
             fallback = f"{e.stage}: {e}"
             partial["workspace_failure"] = fallback
             workspace_error = e
-        try:
-            return _plan_in_joint_space(
-                robot, world, q0, g, q_goal, kind, p_goal, R_goal, delta, stages, partial,
-                planner, joint_space_time_limit, seed, fallback, smoothing, velocity_scale,
-                acceleration_scale, torque_scale, acceleration_limit, rate, method, jerk_limit,
-            )  # fmt: skip
-        except PlanningError as e:
-            # both routes failed: the end-effector route's stage and reason
-            # first, then why joint space could not serve the goal either
-            workspace_error.args = (f"{workspace_error} (joint-space fallback: {e.stage}: {e})",)
-            workspace_error.partial = partial
-            raise workspace_error from e
-    return _plan_in_joint_space(
-        robot, world, q0, g, q_goal, kind, p_goal, R_goal, delta, stages, partial,
-        planner, joint_space_time_limit, seed, None, smoothing, velocity_scale,
-        acceleration_scale, torque_scale, acceleration_limit, rate, method, jerk_limit,
-    )  # fmt: skip
+    try:
+        return _plan_in_joint_space(
+            robot, world, q0, g, q_goal, kind, p_goal, R_goal, delta, stages, partial,
+            planner, joint_space_time_limit, seed, fallback, smoothing, velocity_scale,
+            acceleration_scale, torque_scale, acceleration_limit, rate, method, jerk_limit,
+        )  # fmt: skip
+    except PlanningError as e:
+        if workspace_error is None:
+            raise
+        # both routes failed: the end-effector route's stage and reason
+        # first, then why joint space could not serve the goal either
+        workspace_error.args = (f"{workspace_error} (joint-space fallback: {e.stage}: {e})",)
+        workspace_error.partial = partial
+        raise workspace_error from e
 
 
 def _plan_in_joint_space(
@@ -537,9 +535,8 @@ def _safe_ik_solutions(robot, world, target, q0, delta, seed, partial) -> list[n
             if not robot.is_safe(q, world, delta):
                 reasons.add("converged, not Δ-safe after the null-space push")
                 continue
-        if sol.success:
-            if all(np.abs(q - qf).max() > 1e-3 for _, qf in found):
-                found.append((float(np.linalg.norm(q - q0)), q))
+        if all(np.abs(q - qf).max() > 1e-3 for _, qf in found):
+            found.append((float(np.linalg.norm(q - q0)), q))
     if not found:
         raise IKError(
             f"no Δ-safe IK solution for the goal (IK outcomes: {sorted(reasons)})",

@@ -1229,10 +1229,12 @@ def retime(
 
     # the last resort when tightening does not converge: the last timing
     # dilated uniformly by ``dilation`` (q̇ / k, q̈ / k², q⃛ / k³), re-verified
+    # ``last``: (gridpoints, ṡ at them, filter window, violations) of the
+    # last solved round, the timing a slow-down starts from
     dilation, last = 1.0, None
     for it in range(max_tighten + 2):
         if dilation > 1.0:
-            sd_last, window_last = last
+            gp, sd_last, window_last, _ = last
             base = TimeScaling(gp, sd_last / dilation)
         else:
             t0 = time.perf_counter()
@@ -1262,8 +1264,7 @@ def retime(
             if sd is None and slow_down and last is not None:
                 # a tightened re-solve failed (seidel is fragile on refined
                 # grids near rest ends): slow the previous round's timing down
-                gp, dilation = last[0], _dilation(last[3])
-                last = last[1:3]
+                dilation = _dilation(last[3])
                 continue
             if sd is None:
                 idx = _failure_index(inst)
@@ -1351,17 +1352,7 @@ def retime(
         violated = {k: r for k, r in ratios.items() if r.max() > 1.0 + tol}
         if not violated:
             break
-        # a jerk excess the filter could not remove (the path's own terms
-        # dominate, or TOPP-RA's profile keeps a sharp corner): slow the
-        # verified timing down uniformly rather than tightening every limit
-        only_jerk = set(violated) == {"jerk"}
-        if slow_down and dilation == 1.0 and (it >= max_tighten or only_jerk):
-            dilation = _dilation(violated)
-            last = (base.velocities.copy(), getattr(scaling, "window", None))
-            continue
-        # this round's timing, for the slow-down should the next solve fail
-        last = (gp, base.velocities.copy(), getattr(scaling, "window", None), violated)
-        if it >= max_tighten or dilation > 1.0:
+        if dilation > 1.0 or (it >= max_tighten and not slow_down):
             kind = max(violated, key=lambda k: violated[k].max())
             j = int(np.argmax(violated[kind]))
             series = {"velocity": qd, "acceleration": qdd, "torque": tau, "jerk": qddd}[kind]
@@ -1380,6 +1371,13 @@ def retime(
                 index=k,
                 partial=history,
             )
+        last = (gp, base.velocities.copy(), getattr(scaling, "window", None), violated)
+        # out of rounds, or a jerk excess the filter could not remove (the
+        # path's own terms dominate, or TOPP-RA's profile keeps a sharp
+        # corner): slow this verified timing down uniformly instead
+        if slow_down and (it >= max_tighten or set(violated) == {"jerk"}):
+            dilation = _dilation(violated)
+            continue
         for kind, r in violated.items():
             if kind == "jerk":
                 # Lengthening the filter did not help: the path's own terms
